@@ -185,4 +185,4 @@ class LinkBody:
         if self.n:
             parts.append(dpx[6:] - ca.gradient(T, d))
         F = ca.vertcat(*parts)
-        return ca.substitute([F], [d, x, xd], [delta, xi, xidot])[0]
+        return ca.substitute([F], [d, x, xd], [ca.vec(delta), ca.vec(xi), ca.vec(xidot)])[0]

@@ -175,7 +175,7 @@ def modal_data(link, foreshortening: bool = True, nodes: int = _NODES) -> ModalD
         for i in (j, k):
             if i not in slopes:
                 slopes[i] = modes[i].shape(inner_eta / L, L)[1]
-    xjk = np.array([(slopes[j] * slopes[k] * inner_w).sum(axis=1) for j, k in pairs]).reshape(len(pairs), -1)
+    xjk = np.array([(slopes[j] * slopes[k] * inner_w).sum(axis=1) for j, k in pairs]).reshape(len(pairs), nodes)
 
     # basis ψ = [1, η, Φ_trans..., x_jk...] at the nodes
     rows = [np.ones_like(eta), eta] + [shapes[i][0] for i in trans] + list(xjk)

@@ -126,6 +126,25 @@ class Robot:
         s = self._chain.layout.deltas[link - 1]
         return list(range(s.start, s.stop))
 
+    def coordinate_info(self) -> list[tuple[str, str, str]]:
+        """(name, meaning, unit) of every coordinate, in the order of q."""
+        lay = self._chain.layout
+        info = [None] * self.nq
+        for i in range(len(self.spec.joints)):
+            j = i + 1
+            if lay.flexible[i]:
+                info[lay.motor[i]] = (lay.names[lay.motor[i]], f"joint {j} motor angle q_{j}1 (after the gearbox)", "rad")
+                info[lay.link[i]] = (lay.names[lay.link[i]], f"joint {j} link angle q_{j}2", "rad")
+            else:
+                info[lay.motor[i]] = (lay.names[lay.motor[i]], f"joint {j} angle (rigid joint)", "rad")
+            md = self._chain.modals[i]
+            for k, idx in enumerate(range(lay.deltas[i].start, lay.deltas[i].stop)):
+                mode = md.modes[k]
+                what = "tip twist" if mode.family == "torsion" else "tip displacement"
+                info[idx] = (lay.names[idx], f"link {j} {mode.family} mode {mode.k} ({what})",
+                             "rad" if mode.family == "torsion" else "m")
+        return info
+
     def q0(self) -> np.ndarray:
         """Initial configuration from the file: joint q0 on motor and link angles, δ = 0."""
         q = np.zeros(self.nq)
