@@ -1,4 +1,4 @@
-"""Command line: ``flexoc check | info | export`` — thin clients of the Python API.
+"""Command line: ``flexoc run | check | info | export`` — thin clients of the Python API.
 
 Exit codes: 0 success, 2 invalid input (the message names file, key and expectation),
 1 a numerical failure.
@@ -19,12 +19,29 @@ def _robot(path):
     return load_robot(path)
 
 
+def _is_problem(path) -> bool:
+    """A problem file has a top-level ``kind``; a robot file has not."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        return False          # the robot loader reports the error with file and line
+    return isinstance(data, dict) and "kind" in data
+
+
 def cmd_check(args) -> int:
     from .config import load_robot_spec
+    from .config.problem import load_problem
 
     status = 0
     for path in args.files:
         try:
+            if _is_problem(path):
+                prob = load_problem(path)
+                print(f"ok: {path}: {prob.kind} problem {prob.name!r}, {len(prob.cases)} case(s): "
+                      + ", ".join(c.name for c in prob.cases))
+                continue
             spec = load_robot_spec(path)
         except ConfigError as exc:
             print(str(exc), file=sys.stderr)
@@ -74,10 +91,45 @@ def cmd_export(args) -> int:
     return 0
 
 
+def _parse_sets(items):
+    import yaml
+
+    values = {}
+    for item in items or []:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set t_final=5 or "
+                              "--set joints.1.stiffness=200")
+        values[key.strip()] = yaml.safe_load(raw)
+    return values
+
+
+def cmd_run(args) -> int:
+    from .problems import run_problem
+
+    print(f"flexoc run {args.problem}")
+    summary = run_problem(args.problem, out_dir=args.out, overrides=_parse_sets(args.set),
+                          progress=not args.quiet)
+    if not summary["success"]:
+        failed = [n for n, c in summary["cases"].items() if not c["success"]]
+        print(f"solver failure in case(s) {', '.join(failed)}; their partial results are marked "
+              ".incomplete", file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="flexoc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("check", help="validate robot files (exit 0 valid, 2 invalid)")
+    p = sub.add_parser("run", help="run a problem file: simulate every case, write CSV, summary.json, figures")
+    p.add_argument("problem", type=Path)
+    p.add_argument("--out", type=Path, default=None, help="output directory (default out/<problem name>)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a problem key (t_final=5, solver.rtol=1e-6) or a robot value for every "
+                        "case (joints.1.stiffness=200); repeatable")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("check", help="validate robot and problem files (exit 0 valid, 2 invalid)")
     p.add_argument("files", nargs="+", type=Path)
     p.set_defaults(func=cmd_check)
     p = sub.add_parser("info", help="print coordinates, masses and natural frequencies of a robot")

@@ -958,24 +958,24 @@ def _yaml_where(exc: yaml.MarkedYAMLError) -> str:
     return text
 
 
-def _read_yaml(path: Path) -> Any:
-    """Parse a YAML robot file; every failure becomes a ConfigError."""
+def _read_yaml(path: Path, kind: str = "robot") -> Any:
+    """Parse a YAML robot (or problem) file; every failure becomes a ConfigError."""
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError(f"robot file {path} not found (looked for {path.absolute()})") from None
+        raise ConfigError(f"{kind} file {path} not found (looked for {path.absolute()})") from None
     except IsADirectoryError:
-        raise ConfigError(f"robot file {path} is a directory, not a file") from None
+        raise ConfigError(f"{kind} file {path} is a directory, not a file") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read robot file {path}: {exc}") from None
+        raise ConfigError(f"cannot read {kind} file {path}: {exc}") from None
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.MarkedYAMLError as exc:
-        raise ConfigError(f"invalid robot file {path}: YAML syntax error{_yaml_where(exc)}") from None
+        raise ConfigError(f"invalid {kind} file {path}: YAML syntax error{_yaml_where(exc)}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"invalid robot file {path}: YAML error: {exc}") from None
+        raise ConfigError(f"invalid {kind} file {path}: YAML error: {exc}") from None
     if data is None:
         raise ConfigError(
-            f"invalid robot file {path}: the file is empty; expected a mapping with at least name, joints and links"
+            f"invalid {kind} file {path}: the file is empty; expected a mapping with at least name, joints and links"
         )
     return data

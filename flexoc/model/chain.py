@@ -28,7 +28,8 @@ import numpy as np
 from .bodies import LinkBody
 from .linalg import cholesky_solve
 from .modes import modal_data
-from .spatial import axis_rotation, compose, rpy_matrix, twist_map
+from .spatial import (axis_rotation, compose, force_cross, force_to_parent, inertia_to_parent, motion_to_child,
+                      rot_z, rpy_matrix, skew, symmetric_lower, twist_map, vee)
 
 GRAVITY_NAMES = ("gravity.x", "gravity.y", "gravity.z")
 
@@ -271,6 +272,14 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
     the accelerations follow. For a flexible joint (Spong) the rotor decouples: its
     acceleration is (τ − k(q1 − q2) − c(q̇1 − q̇2)) / (n² J_r) and the link side is driven
     by the spring and damper torque. Linear in the number of links.
+
+    The recursion runs in one joint frame F_i per link (see :func:`_joint_frames`): z
+    along the joint axis, so the joint's motion subspace is the unit twist ω_z and its
+    transform is a rotation Rz(q) after a constant step; twists, wrenches and inertias
+    are moved between frames by the structured operators of :mod:`.spatial`, never by
+    dense 6×6 products. Rigid links carry their constant inertia in F_i; flexible links
+    work in their link frame (where the modal terms of :class:`LinkBody` live) and hand
+    the condensed 6×6 inertia to F_i.
     """
     lay = chain.layout
     nb = len(chain.bodies)
@@ -290,82 +299,210 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
         else:
             joint_torque.append(tau[i])
             armature.append(B)
-    # outward: velocities and velocity-product accelerations
-    Vp = ca.SX.zeros(6, 1)
-    Xs, cs, ss, terms, xis = [], [], [], [], []
-    parent_map = None        # [A, J] of the parent, maps ξ_parent -> distal twist
-    parent_xi = None
+    frames = _joint_frames(chain)
+    # outward: velocities, velocity-product accelerations c_i and body terms, in F_i
+    steps, cs, terms, links = [], [], [], []
+    V_out = ca.SX.zeros(6, 1)       # twist of the parent's outgoing frame (base: at rest)
+    rate_out = ca.SX.zeros(6, 1)    # velocity-product part of that frame's acceleration
     for i, body in enumerate(chain.bodies):
+        fr = frames[i]
         il = lay.link[i]
-        R, p = chain.joint_transform(i, q[il])
-        Bm = twist_map(R, p)
-        axis = ca.DM(np.asarray(chain.spec.joints[i].axis, dtype=float))
-        s = ca.vertcat(ca.DM.zeros(3, 1), axis)
-        if parent_map is None:
-            X = Bm
-            c = ca.SX.zeros(6, 1)
-        else:
-            X = Bm @ parent_map
-            c = _dmap(Bm, q[il], v[il]) @ Vp + Bm @ parent_rate
-        V = (X @ parent_xi if parent_xi is not None else ca.SX.zeros(6, 1)) + s * v[il]
-        d = q[lay.deltas[i]]
-        dd = v[lay.deltas[i]]
-        xi = ca.vertcat(V, dd)
-        Mb, b = body.inertia_terms(d, xi)
+        angle = q[il] + fr.theta if fr.theta else q[il]
+        joint_step = (rot_z(ca.cos(angle), ca.sin(angle)), ca.DM([0.0, 0.0, fr.d]))
+        st = [fr.pre, joint_step]
+        V = _motion_steps(st, V_out)
+        V[5] = V[5] + v[il]
+        # (∂X/∂q q̇) X⁻¹ V = V ×_m (ω_z q̇) = q̇ (v_y, −v_x, 0, ω_y, −ω_x, 0)
+        c = _motion_steps(st, rate_out) + v[il] * ca.vertcat(V[1], -V[0], 0, V[4], -V[3], 0)
         if body.n:
+            d, dd = q[lay.deltas[i]], v[lay.deltas[i]]
+            to_link = (ca.DM(fr.C.T), ca.DM.zeros(3, 1))   # link frame in F_i
+            V_link = motion_to_child(*to_link, V)
+            Mb, b = body.inertia_terms(d, ca.vertcat(V_link, dd))
             b[6:] = b[6:] + body.stiffness_force(d)
-        A, J = body.distal_maps(d)
-        parent_map = ca.horzcat(A, J) if body.n else A
-        Vp = A @ V + (J @ dd if body.n else 0)
-        parent_rate = (_dmap_vec(A, d, dd) @ V + _dmap_vec(J, d, dd) @ dd) if body.n else ca.SX.zeros(6, 1)
-        parent_xi = xi
-        Xs.append(X)
+            R_E, p_E = body.distal(d)
+            _, J = body.distal_maps(d)
+            V_out = motion_to_child(R_E, p_E, V_link) + J @ dd
+            rate_out = ca.jtimes(V_out, d, dd)        # Ȧ V + J̇ δ̇ (V, δ̇ held)
+            links.append((to_link, R_E, p_E, J))
+        else:
+            to_link = (ca.DM(fr.C.T), ca.DM([0.0, 0.0, -fr.t]))
+            Mb = _rigid_body_inertia(inertia_to_parent(*to_link, body.inertia_terms(d_empty := ca.SX(0, 1),
+                                                                                     ca.SX.zeros(6, 1))[0]))
+            b = force_cross(V, Mb @ V)
+            V_out, rate_out = V, ca.SX.zeros(6, 1)
+            links.append(None)
+        steps.append(st)
         cs.append(c)
-        ss.append(s)
         terms.append([Mb, b])
-        xis.append(xi)
-    # inward: articulated inertias
+    # inward: articulated inertias, condensed on the modal rows, then on the joint axis
     cond = [None] * nb
     for i in reversed(range(nb)):
-        body = chain.bodies[i]
         IA, pA = terms[i]
-        n = body.n
-        if n:
-            Ivv, Ivd, Idv, Idd = IA[0:6, 0:6], IA[0:6, 6:], IA[6:, 0:6], IA[6:, 6:]
-            Kd = cholesky_solve(Idd, ca.horzcat(Idv, pA[6:]))      # I_δδ⁻¹ [I_δV, p_δ]
-            Ibar = Ivv - Ivd @ Kd[:, 0:6]
-            pbar = pA[0:6] - Ivd @ Kd[:, 6]
+        if chain.bodies[i].n:
+            to_link = links[i][0]
+            Ivd, Idd = IA[0:6, 6:], IA[6:, 6:]
+            Kd = cholesky_solve(Idd, ca.horzcat(IA[6:, 0:6], pA[6:]))    # I_δδ⁻¹ [I_δV, p_δ]
+            Ibar = inertia_to_parent(*to_link, symmetric_lower(IA[0:6, 0:6] - Ivd @ Kd[:, 0:6]))
+            pbar = force_to_parent(*to_link, pA[0:6] - Ivd @ Kd[:, 6])
         else:
-            Kd = None
-            Ibar, pbar = IA, pA
-        Ibar = 0.5 * (Ibar + Ibar.T)
-        s, c, X = ss[i], cs[i], Xs[i]
-        Is = Ibar @ s
-        D = ca.dot(s, Is) + armature[i]
-        u = joint_torque[i] - ca.dot(s, Ibar @ c + pbar)
-        cond[i] = (Kd, Is, D, u)
+            Kd, Ibar, pbar = None, IA, pA
+        c = cs[i]
+        U = Ibar[:, 5]
+        Dinv = 1 / (U[5] + armature[i])
+        u = joint_torque[i] - (ca.dot(U, c) + pbar[5])
+        cond[i] = (Kd, U, Dinv, u)
         if i > 0:
-            Ia = Ibar - (Is @ Is.T) / D
-            pa = pbar + Ibar @ c + Is * (u / D)
-            terms[i - 1][0] = terms[i - 1][0] + X.T @ Ia @ X
-            terms[i - 1][1] = terms[i - 1][1] + X.T @ pa
+            W = U * Dinv
+            Ia = symmetric_lower(Ibar - W @ U.T)
+            pa = pbar + Ibar @ c + W * u
+            for R, p in reversed(steps[i]):
+                Ia = inertia_to_parent(R, p, Ia)
+                pa = force_to_parent(R, p, pa)
+            parent = links[i - 1]
+            if parent is None:
+                terms[i - 1][0] = terms[i - 1][0] + Ia
+                terms[i - 1][1] = terms[i - 1][1] + pa
+            else:
+                _, R_E, p_E, J = parent
+                Y = Ia @ J
+                cross = force_to_parent(R_E, p_E, Y)
+                terms[i - 1][0] = terms[i - 1][0] + ca.vertcat(
+                    ca.horzcat(inertia_to_parent(R_E, p_E, Ia), cross),
+                    ca.horzcat(cross.T, symmetric_lower(J.T @ Y)))
+                terms[i - 1][1] = terms[i - 1][1] + ca.vertcat(force_to_parent(R_E, p_E, pa), J.T @ pa)
     # outward: accelerations
-    xid_parent = ca.vertcat(-g, ca.DM.zeros(3, 1))
+    a_out = ca.vertcat(-g, ca.DM.zeros(3, 1))   # base accelerates at −g (gravity)
     for i, body in enumerate(chain.bodies):
-        Kd, Is, D, u = cond[i]
-        X, s, c = Xs[i], ss[i], cs[i]
-        Xa = X @ xid_parent
-        qdd = (u - ca.dot(Is, Xa)) / D
+        Kd, U, Dinv, u = cond[i]
+        Xa = _motion_steps(steps[i], a_out)
+        qdd = (u - ca.dot(U, Xa)) * Dinv               # u already holds −sᵀ I c
         acc[lay.link[i]] = qdd
-        Vd = Xa + c + s * qdd
+        a = Xa + cs[i]
+        a[5] = a[5] + qdd
         if body.n:
-            dd = -(Kd[:, 0:6] @ Vd + Kd[:, 6])
+            to_link, R_E, p_E, J = links[i]
+            a_link = motion_to_child(*to_link, a)
+            dd = -(Kd[:, 0:6] @ a_link + Kd[:, 6])
             for k, idx in enumerate(range(lay.deltas[i].start, lay.deltas[i].stop)):
                 acc[idx] = dd[k]
-            xid_parent = ca.vertcat(Vd, dd)
+            a_out = motion_to_child(R_E, p_E, a_link) + J @ dd
         else:
-            xid_parent = Vd
+            a_out = a
     return ca.vertcat(*acc)
+
+
+@dataclass
+class _JointFrame:
+    """Joint frame F_i of link i for the articulated-body recursion (numeric, SI units).
+
+    F_i sits on the joint axis with z along it: its pose in the link frame is
+    (C, t·axis) with C e_z = axis. Its pose in the parent's outgoing frame (base, F_{i−1}
+    of a rigid parent, distal frame of a flexible one) is ``pre`` ∘ (Rz(q + theta),
+    (0, 0, d)), q the link angle.
+    """
+
+    C: np.ndarray
+    t: float
+    pre: tuple          # constant step (R, p), as DM
+    theta: float        # rad
+    d: float            # m
+
+
+def _joint_frames(chain: Chain) -> list:
+    """Joint frames chosen so the constant steps between them are cheap.
+
+    F_i of a rigid link that has a successor is a modified Denavit–Hartenberg frame: its
+    x axis along the common normal from joint axis i to joint axis i+1, its origin at the
+    normal's foot. The step from F_i to joint i+1 is then Tx(a) Rx(α) — one elementary
+    rotation and translation — followed by the joint step Rz(q + θ) Tz(d). Other links
+    (the last, flexible ones) take C as the smallest rotation carrying z to the axis and
+    t = 0, so F_i is their link frame for a z axis.
+    """
+    spec = chain.spec
+    nb = len(chain.bodies)
+    axes = [np.asarray(j.axis, dtype=float) / np.linalg.norm(j.axis) for j in spec.joints]
+    R0s = [np.asarray(R0, dtype=float) for R0, _ in chain.origins]
+    p0s = [np.asarray(p0, dtype=float).ravel() for _, p0 in chain.origins]
+    Cs, ts = [], []
+    for i, body in enumerate(chain.bodies):
+        a = axes[i]
+        if body.n == 0 and i + 1 < nb:
+            # next axis in link i's frame: through P (the rigid distal frame is at L e_x)
+            P = np.array([body.length, 0.0, 0.0]) + p0s[i + 1]
+            x, t = _common_normal(a, P, R0s[i + 1] @ axes[i + 1])
+            Cs.append(np.column_stack([x, np.cross(a, x), a]))
+            ts.append(t)
+        else:
+            Cs.append(_z_to(a))
+            ts.append(0.0)
+    frames = []
+    for i in range(nb):
+        # F_i at q = 0 in the parent's distal frame (the base for i = 0)
+        Rk, pk = R0s[i] @ Cs[i], p0s[i] + ts[i] * (R0s[i] @ axes[i])
+        if i > 0 and chain.bodies[i - 1].n == 0:
+            Cp, tp = Cs[i - 1], ts[i - 1]
+            Rk, pk = Cp.T @ Rk, Cp.T @ (pk + np.array([chain.bodies[i - 1].length, 0.0, 0.0]) - tp * axes[i - 1])
+        # split off the joint-side part Rz(θ) Tz(d), which merges with Rz(q)
+        z = Rk[:, 2]
+        d = float(pk @ z)
+        u = Rk.T[:, 0]
+        theta = float(np.arctan2(-u[1], u[0]))
+        R1 = Rk @ _rz(-theta)
+        p1 = pk - d * z
+        tol = 1e-12 * max(1.0, np.linalg.norm(pk))
+        if np.allclose(R1[:, 0], [1.0, 0.0, 0.0], rtol=0, atol=1e-12) and np.all(np.abs(p1[1:]) <= tol):
+            alpha = np.arctan2(R1[2, 1], R1[1, 1])       # Denavit–Hartenberg: exact Tx(a) Rx(α)
+            R1 = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(alpha), -np.sin(alpha)], [0.0, np.sin(alpha), np.cos(alpha)]])
+            p1 = np.array([p1[0], 0.0, 0.0])
+        frames.append(_JointFrame(Cs[i], ts[i], (ca.DM(R1), ca.DM(p1)), theta, d))
+    return frames
+
+
+def _common_normal(a, P, b):
+    """(x, t): unit common normal from the line {t a} to the line {P + s b} and the
+    parameter t of its foot on the first line (a, b unit)."""
+    n = np.cross(a, b)
+    if np.linalg.norm(n) > 1e-9:
+        ab = float(a @ b)
+        t = float((P @ a - ab * (P @ b)) / (1.0 - ab * ab))
+        x = n / np.linalg.norm(n)
+        if (P - t * a) @ x < 0:
+            x = -x
+        return x, t
+    w = P - (P @ a) * a                     # parallel axes: normal through the link origin
+    if np.linalg.norm(w) > 1e-9:
+        return w / np.linalg.norm(w), 0.0
+    return _z_to(a)[:, 0], 0.0              # coincident axes: any normal
+
+
+def _z_to(a) -> np.ndarray:
+    """Smallest rotation carrying e_z to the unit vector a (exact for coordinate axes)."""
+    k = np.array([-a[1], a[0], 0.0])        # e_z × a
+    if a[2] < -1.0 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + K + K @ K / (1.0 + a[2])
+
+
+def _rz(theta) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _motion_steps(steps, V):
+    """A twist of the first frame of a chain of steps (R, p), seen in the last frame."""
+    for R, p in steps:
+        V = motion_to_child(R, p, V)
+    return V
+
+
+def _rigid_body_inertia(M):
+    """A 6×6 rigid-body inertia rebuilt from its mass, first moment and rotational block,
+    so that its structural zeros are exact: [[m 1, −[h]×], [[h]×, I_o]]."""
+    h = vee(M[3:6, 0:3])
+    Hx = skew(h)
+    return ca.vertcat(ca.horzcat(M[0, 0] * ca.DM.eye(3), -Hx), ca.horzcat(Hx, symmetric_lower(M[3:6, 3:6])))
 
 
 def _dmap(Mx, x, xdot):

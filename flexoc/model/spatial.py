@@ -81,3 +81,64 @@ def spatial_inertia(mass, com, inertia_com):
     top = ca.horzcat(mass * ca.DM.eye(3), -mass * C)
     bot = ca.horzcat(mass * C, Ic - mass * (C @ C))
     return ca.vertcat(top, bot)
+
+
+# ------------------------------------------------------------------ structured operators
+# The functions below apply twist_map(R, p) (or its transpose) to twists, wrenches and
+# inertias block by block instead of forming the 6×6 matrix: two rotations and a cross
+# product for a vector, three rotated 3×3 blocks and a translation for an inertia. R and p
+# may be numeric (DM) or symbolic (SX); CasADi folds the products by exact zeros and ones
+# of a numeric or elementary (single-axis) R and p, so a rotation about a coordinate axis
+# or a translation along one costs only its nonzero entries.
+
+def rot_z(c, s):
+    """Rotation about z from its cosine c and sine s: [[c, −s, 0], [s, c, 0], [0, 0, 1]]."""
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+def motion_to_child(R, p, V):
+    """twist_map(R, p) @ V: twist V (6 × k, columns) of the parent seen in the child frame
+    at (R, p), i.e. (Rᵀ (v + ω × p), Rᵀ ω)."""
+    Rt = R.T
+    return ca.vertcat(Rt @ (V[0:3, :] - skew(p) @ V[3:6, :]), Rt @ V[3:6, :])
+
+
+def force_to_parent(R, p, F):
+    """twist_map(R, p).T @ F: wrench F (6 × k, columns) on the child frame at (R, p)
+    expressed about the parent frame, i.e. (R f, R n + p × R f)."""
+    f = R @ F[0:3, :]
+    return ca.vertcat(f, R @ F[3:6, :] + skew(p) @ f)
+
+
+def symmetric_lower(A):
+    """The symmetric matrix whose lower triangle is that of the square matrix A (the upper
+    entries of A are never used, so the graph does not compute them)."""
+    n = A.shape[0]
+    S = type(A).zeros(n, n)
+    for i in range(n):
+        for j in range(i + 1):
+            S[i, j] = A[i, j]
+            S[j, i] = A[i, j]
+    return S
+
+
+def inertia_to_parent(R, p, I):
+    """twist_map(R, p).T @ I @ twist_map(R, p) for a symmetric 6×6 inertia I (twist order
+    (v, ω)) of the child frame at (R, p): the same inertia about the parent frame.
+
+    With I = [[M, H], [Hᵀ, N]]: rotate the blocks (R M Rᵀ, R H Rᵀ, R N Rᵀ), then shift by
+    P = [p]×: H' = H − M P, N' = N + P H' + (P H)ᵀ. Only the 21 unique entries are formed.
+    """
+    M = symmetric_lower(R @ I[0:3, 0:3] @ R.T)
+    H = R @ I[0:3, 3:6] @ R.T
+    N = R @ I[3:6, 3:6] @ R.T
+    P = skew(p)
+    H2 = H - M @ P
+    N2 = symmetric_lower(N + P @ H2 + (P @ H).T)
+    return ca.vertcat(ca.horzcat(M, H2), ca.horzcat(H2.T, N2))
+
+
+def force_cross(V, F):
+    """V ×* F = (ω × f, v × f + ω × n): rate of a wrench F carried by a frame of twist V."""
+    v, w, f, n = V[0:3], V[3:6], F[0:3], F[3:6]
+    return ca.vertcat(skew(w) @ f, skew(v) @ f + skew(w) @ n)

@@ -1,0 +1,255 @@
+"""Problem files (``problems/*.yaml``): which robot, which cases, inputs, solver, outputs.
+
+A simulation problem::
+
+    kind: simulate
+    name: paper_single_link_stiffness
+    robot: ../configs/paper_single_link.yaml      # relative to this file
+    set: {links.1.modes.bending_y: 4}             # robot overrides for every case
+    t_final: 10.0                                 # s
+    dt_out: 0.01                                  # s, output grid
+    solver: {integrator: idas, rtol: 1.0e-8, atol: 1.0e-10}
+    torque: {1: {expression: "sin(pi*t)", from: 0, to: 2}}   # N·m, per joint (1-based)
+    prescribed: {1: "0.5*t**2"}                   # rad, actuated coordinate of joint 1
+    initial: {q: {d1_1: 0.01}, v: {}}             # by coordinate name, else the robot's q0 / rest
+    cases:
+      - {name: k10, label: "k = 10 N·m/rad", set: {joints.1.stiffness: 10}}
+    plots:
+      - {file: fig5.png, y: q1_motor, title: "...", ylabel: "q1 (rad)"}
+    outputs: {csv: true, npz: false}
+
+Each case may also override ``torque``, ``prescribed`` and ``initial``. Inputs are those of
+:mod:`flexoc.inputs`. Key paths in messages are dotted and 1-based, as for robot files.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import casadi as ca
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from flexoc.config._messages import format_validation_error, issue
+from flexoc.config.robot import Positive, RobotSpec, _Input, _plain, _read_yaml, load_robot_spec
+from flexoc.errors import ConfigError
+
+
+class SolverIn(_Input):
+    """Integrator and tolerances."""
+
+    integrator: Literal["idas", "cvodes"] = "idas"
+    rtol: Positive = 1e-8
+    atol: Positive = 1e-10
+    max_step: Positive | None = None
+
+
+class InitialIn(_Input):
+    """Initial coordinates and velocities by name (rad, m, rad/s, m/s)."""
+
+    q: dict[str, float] = Field(default_factory=dict)
+    v: dict[str, float] = Field(default_factory=dict)
+
+
+class CaseIn(_Input):
+    """One case: a name, a label for legends, and what differs from the problem."""
+
+    name: str
+    label: str | None = None
+    set: dict[str, Any] = Field(default_factory=dict)
+    torque: Any = None
+    prescribed: dict[int, Any] | None = None
+    initial: InitialIn | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _file_safe(cls, name: str) -> str:
+        if not name or any(ch in name for ch in '/\\:*?"<>|') or name.startswith("."):
+            raise issue(f"found {name!r}; expected a name usable as a file name (no / \\ : * ? \" < > |)")
+        return name
+
+
+class PlotIn(_Input):
+    """One figure: series ``y`` (one or more) against ``x`` for every case (or ``cases``)."""
+
+    file: str
+    y: str | list[str]
+    x: str = "t"
+    title: str = ""
+    xlabel: str | None = None
+    ylabel: str | None = None
+    cases: list[str] | None = None
+
+    @field_validator("file")
+    @classmethod
+    def _png(cls, f: str) -> str:
+        if not f.endswith((".png", ".pdf", ".svg")):
+            raise issue(f"found {f!r}; expected a file name ending in .png, .pdf or .svg")
+        return f
+
+
+class OutputsIn(_Input):
+    csv: bool = True
+    npz: bool = False
+
+
+class ProblemFileIn(_Input):
+    """A simulation problem file (see the module docstring)."""
+
+    kind: Literal["simulate"]
+    name: str
+    description: str = ""
+    robot: str
+    set: dict[str, Any] = Field(default_factory=dict)
+    t_final: Positive
+    dt_out: Positive = 0.01
+    solver: SolverIn = SolverIn()
+    torque: Any = None
+    prescribed: dict[int, Any] | None = None
+    initial: InitialIn = InitialIn()
+    cases: list[CaseIn] = Field(default_factory=lambda: [CaseIn(name="default")])
+    plots: list[PlotIn] = Field(default_factory=list)
+    outputs: OutputsIn = OutputsIn()
+
+    @model_validator(mode="after")
+    def _unique_cases(self) -> ProblemFileIn:
+        names = [c.name for c in self.cases]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"case names must be unique; repeated: {', '.join(dup)}")
+        n = round(self.t_final / self.dt_out)
+        if abs(n * self.dt_out - self.t_final) > 1e-9 * self.t_final:
+            raise ValueError(f"t_final = {self.t_final:g} s is not a multiple of dt_out = {self.dt_out:g} s")
+        for plot in self.plots:
+            unknown = [c for c in (plot.cases or []) if c not in names]
+            if unknown:
+                raise ValueError(f"plot {plot.file!r} names unknown case(s) {', '.join(unknown)}; "
+                                 f"cases are {', '.join(names)}")
+        return self
+
+
+@dataclass(frozen=True)
+class Case:
+    """A resolved case: its robot and everything needed to simulate it."""
+
+    name: str
+    label: str
+    robot_spec: RobotSpec
+    torque: Any
+    prescribed: dict
+    q_init: dict
+    v_init: dict
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A validated problem file: its cases, grid, solver options, plots and outputs."""
+
+    name: str
+    kind: str
+    description: str
+    source: str
+    base_dir: Path
+    t_final: float
+    dt_out: float
+    solver: dict
+    cases: tuple
+    plots: tuple = field(default_factory=tuple)
+    outputs: dict = field(default_factory=dict)
+
+
+def _merged(base: dict | None, extra: dict | None) -> dict:
+    out = dict(base or {})
+    out.update(extra or {})
+    return out
+
+
+def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | None = None) -> Problem:
+    """Read and validate a problem file; every robot of every case is validated too.
+
+    ``overrides`` set dotted keys of the problem (``t_final``, ``solver.rtol``, ...);
+    keys that start with ``joints.``, ``links.``, ``gravity`` or ``foreshortening``
+    override the robot of every case.
+    """
+    if isinstance(source, Mapping):
+        data, file, base = _plain(source), "<dict>", Path.cwd()
+    else:
+        path = Path(source)
+        data, file, base = _read_yaml(path, kind="problem"), os.fspath(source), path.parent
+    if not isinstance(data, dict):
+        raise ConfigError(f"invalid problem file {file}: expected a mapping of keys, found {type(data).__name__}")
+    robot_over = {}
+    for key, value in (overrides or {}).items():
+        if key.split(".")[0] in ("joints", "links", "gravity", "foreshortening"):
+            robot_over[key] = value
+        else:
+            _set(data, key.split("."), value, file)
+    try:
+        prob = ProblemFileIn.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, file, kind="problem")) from None
+
+    robot_path = Path(prob.robot)
+    if not robot_path.is_absolute():
+        robot_path = base / robot_path
+    cases = []
+    for k, c in enumerate(prob.cases, start=1):
+        values = {**prob.set, **robot_over, **c.set}
+        try:
+            spec = load_robot_spec(robot_path, overrides=values or None)
+        except ConfigError as exc:
+            raise ConfigError(f"invalid problem file {file}: case {c.name!r} (cases.{k}) gives an invalid "
+                              f"robot:\n{exc}") from None
+        initial = c.initial or prob.initial
+        case = Case(c.name, c.label or c.name, spec, c.torque if c.torque is not None else prob.torque,
+                    _merged(prob.prescribed, c.prescribed), dict(initial.q), dict(initial.v))
+        _check_inputs(case, file, base, k)
+        cases.append(case)
+    return Problem(prob.name, prob.kind, prob.description, file, base, prob.t_final, prob.dt_out,
+                   prob.solver.model_dump(), tuple(cases), tuple(p.model_dump() for p in prob.plots),
+                   prob.outputs.model_dump())
+
+
+def _check_inputs(case: Case, file: str, base: Path, k: int) -> None:
+    """Build every input once so that a bad formula is reported at load time."""
+    from flexoc.inputs import time_function
+
+    t = ca.SX.sym("t")
+    nu = len(case.robot_spec.joints)
+    where = f"invalid problem file {file}: case {case.name!r}"
+    torque = case.torque
+    items = []
+    if isinstance(torque, Mapping):
+        items = list(torque.items())
+    elif isinstance(torque, list):
+        items = list(enumerate(torque, start=1))
+    elif torque is not None:
+        items = [(1, torque)] if nu == 1 else None
+        if items is None:
+            raise ConfigError(f"{where}: torque must be a mapping joint -> input for a robot with {nu} joints")
+    for j, spec in items:
+        if not (isinstance(j, int) and 1 <= j <= nu):
+            raise ConfigError(f"{where}: torque.{j}: joint {j!r} does not exist; joints are 1..{nu}")
+        try:
+            time_function(spec, t, where=f"torque.{j}", base_dir=base)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+    for j, spec in case.prescribed.items():
+        if not 1 <= j <= nu:
+            raise ConfigError(f"{where}: prescribed.{j}: joint {j} does not exist; joints are 1..{nu}")
+        try:
+            time_function(spec, t, where=f"prescribed.{j}", base_dir=base)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+
+
+def _set(data: dict, keys: list, value: Any, file: str) -> None:
+    node = data
+    for key in keys[:-1]:
+        if not isinstance(node, dict):
+            raise ConfigError(f"{file}: cannot set {'.'.join(keys)}: {key!r} is not a mapping")
+        node = node.setdefault(key, {})
+    node[keys[-1]] = value
