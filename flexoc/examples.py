@@ -12,22 +12,26 @@ def spatial_chain(n_links: int, *, bending_modes: int = 0, flexible_joints: bool
     With ``bending_modes == 0`` the links are rigid bodies (random mass 1–5 kg, random
     centre of mass and a random physical inertia tensor); otherwise they are aluminium
     strips 0.4–0.8 m long with that many bending modes in each plane. Joints are rigid
-    unless ``flexible_joints`` (k = 200–2000 N·m/rad). Same seed, same robot.
+    unless ``flexible_joints`` (k = 200–2000 N·m/rad). Same seed, same robot; the joint
+    origins, axes and link lengths depend on the seed only, not on the link type.
     """
     rng = np.random.default_rng(seed)
+    # geometry first, so that the same seed gives the same kinematics for any link type
+    axes = rng.normal(size=(n_links, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    xyz = rng.normal(size=(n_links, 3)) * 0.1
+    rpy = rng.uniform(-np.pi, np.pi, (n_links, 3))
+    lengths = rng.uniform(0.4, 0.8, n_links)
     joints, links = [], []
-    for _ in range(n_links):
-        axis = rng.normal(size=3)
-        axis /= np.linalg.norm(axis)
-        joint = {"origin": {"xyz": (rng.normal(size=3) * 0.1).tolist(), "rpy": rng.uniform(-np.pi, np.pi, 3).tolist()},
-                 "axis": axis.tolist()}
+    for i in range(n_links):
+        joint = {"origin": {"xyz": xyz[i].tolist(), "rpy": rpy[i].tolist()}, "axis": axes[i].tolist()}
         if flexible_joints:
             joint.update(type="flexible", stiffness=float(rng.uniform(200, 2000)), damping=float(rng.uniform(0, 2)),
                          gear_ratio=float(rng.uniform(1, 100)), rotor_inertia=float(rng.uniform(1e-5, 1e-4)))
         elif rotor_inertia:
             joint.update(gear_ratio=float(rng.uniform(1, 100)), rotor_inertia=float(rotor_inertia))
         joints.append(joint)
-        length = float(rng.uniform(0.4, 0.8))
+        length = float(lengths[i])
         if bending_modes == 0:
             # principal moments satisfying the triangle inequality, rotated at random
             d = rng.uniform(0.2, 1.0, 3)

@@ -25,6 +25,9 @@ from .model.linalg import cholesky_solve
 from .trajectory import Trajectory
 
 INTEGRATORS = ("idas", "cvodes")
+#: absolute tolerance (rad/s², m/s²) of the accelerations, IDAS's algebraic unknowns,
+#: which are outside the error test; only IDACalcIC's convergence test uses it
+ALGEBRAIC_ATOL = 1.0
 
 
 def _torque_exprs(robot, torque, t, base_dir):
@@ -226,25 +229,41 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
         q_init[k], v_init[k] = th0[n], thd0[n]
     x0 = np.r_[q_init[free], v_init[free]]
     z_fun = ca.Function("z0", [x, za, t, pp], [ca.jacobian(resid[free], za), ca.substitute(resid[free], za, 0 * za)])
-    Mz, r0 = (np.array(z) for z in z_fun(x0, np.zeros(len(free)), 0.0, np.r_[p, grid[0]]))
-    z0 = np.linalg.solve(Mz, -r0.ravel()) if len(free) else np.zeros(0)
+
+    def consistent_z(xk, tk):
+        """Accelerations solving M a = S τ − h exactly at state xk, time tk."""
+        if not free:
+            return np.zeros(0)
+        Mz, r0 = (np.array(z) for z in z_fun(xk, np.zeros(len(free)), 0.0, np.r_[p, tk]))
+        return np.linalg.solve(Mz, -r0.ravel())
+
+    z0 = consistent_z(x0, grid[0])
 
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000}
     if max_step:
         opts["max_step_size"] = float(max_step)
     if integrator == "idas":
+        # IDACalcIC also sets the derivative of x consistently (CasADi does not take it from
+        # the ODE otherwise); z0 passed in is exactly consistent, so it converges at once.
+        # The accelerations z are fixed by the state (index 1): keep them out of the error
+        # test, which otherwise chases the stiff modes' accelerations with tiny steps.
         opts["calc_ic"] = True
+        opts["suppress_algebraic"] = True
+        # ... and give them a loose absolute tolerance: IDACalcIC weighs its residual with
+        # these, and at 1e-10 the round-off of large accelerations alone fails its test
+        opts["abstolv"] = [atol] * (2 * len(free)) + [ALGEBRAIC_ATOL] * len(free)
 
-    # integrate in chunks (one integrator per distinct relative output grid, cached)
-    n_chunks = min(100, max(1, len(grid) - 1)) if progress else 1
+    # integrate in chunks (one integrator per distinct relative output grid, cached): they
+    # drive the progress bar, date a failure to within a chunk and keep the partial result
+    n_chunks = min(50, max(1, len(grid) - 1))
     bounds = np.unique(np.linspace(0, len(grid) - 1, n_chunks + 1).round().astype(int))
     cache = {}
-    xs, zs, ts = [x0], [z0], [grid[0]]
+    xs, ts = [x0], [grid[0]]
     stats = {"steps": 0, "residual_evals": 0, "jacobian_evals": 0, "error_test_failures": 0}
     bar = _Progress(grid[-1] - grid[0], progress, desc=meta.get("case", "simulate") if meta else "simulate")
     wall = time.perf_counter()
     success, status, message = True, 0, None
-    xk, zk = x0, z0
+    xk = x0
     try:
         for b0, b1 in zip(bounds[:-1], bounds[1:]):
             rel = tuple(np.round(grid[b0 + 1:b1 + 1] - grid[b0], 12))
@@ -253,7 +272,9 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
             F = cache[rel]
             args = {"x0": xk, "p": np.r_[p, grid[b0]]}
             if integrator == "idas":
-                args["z0"] = zk
+                # IDAS returns z interpolated (and outside its error test): restart from
+                # the exact accelerations, so that IDACalcIC has nothing left to correct
+                args["z0"] = consistent_z(xk, grid[b0])
             try:
                 res = F(**args)
             except RuntimeError as exc:
@@ -264,7 +285,6 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
                            f"or integrator='{'cvodes' if integrator == 'idas' else 'idas'}'.")
                 break
             X = np.array(res["xf"]).reshape(len(x0), -1)
-            Z = np.array(res["zf"]).reshape(len(free), -1) if integrator == "idas" else None
             st = F.stats()
             stats["steps"] += int(st.get("nsteps", 0))
             stats["residual_evals"] += int(st.get("nfevals", 0))
@@ -272,10 +292,8 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
             stats["error_test_failures"] += int(st.get("netfails", 0))
             for c in range(X.shape[1]):
                 xs.append(X[:, c])
-                zs.append(Z[:, c] if Z is not None else None)
                 ts.append(grid[b0 + 1 + c])
             xk = X[:, -1]
-            zk = Z[:, -1] if Z is not None else None
             bar.update(grid[b1] - grid[b0])
     except KeyboardInterrupt:
         bar.close()
@@ -286,12 +304,14 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
 
     T = np.array(ts)
     Xa = np.array(xs).T
-    if integrator == "cvodes":
-        za_fun = ca.Function("acc", [x, t, pp], [dae["ode"][len(free):]])
-        Za = np.column_stack([np.array(za_fun(Xa[:, k], 0.0, np.r_[p, T[k]])).ravel() for k in range(len(T))]) \
-            if len(free) else np.zeros((0, len(T)))
-    else:
-        Za = np.array(zs).T.reshape(len(free), len(T))
+    # accelerations at the outputs, solved exactly from the states (IDAS's interpolated z
+    # is not under its error test)
+    Za = np.zeros((len(free), len(T)))
+    if free:
+        Mz, r0 = (np.array(o) for o in z_fun.map(len(T))(Xa, np.zeros((len(free), len(T))), np.zeros(len(T)),
+                                                          np.vstack([np.tile(p[:, None], (1, len(T))), T[None, :]])))
+        Mz = Mz.reshape(len(free), len(T), len(free)).transpose(1, 0, 2)
+        Za = np.linalg.solve(Mz, -r0.T[:, :, None])[:, :, 0].T
     post_m = post.map(len(T))
     PP = np.tile(np.r_[p, 0.0], (len(T), 1)).T
     PP[-1, :] = T

@@ -156,12 +156,16 @@ class LinkBody:
 
     # ---------------------------------------------------------------- dynamics
     def inertia_terms(self, delta, xi):
-        """(M_b(δ), b(δ, ξ)) with inertia force = M_b ξ̇ + b (see :meth:`inertia_force`)."""
-        xd = ca.SX.sym("xd", 6 + self.n)
-        F = self.inertia_force(delta, xi, xd)
-        Mb = ca.jacobian(F, xd)
-        b = ca.substitute(F, xd, ca.DM.zeros(6 + self.n))
-        return Mb, b
+        """(M_b(δ), b(δ, ξ)) with inertia force = M_b ξ̇ + b (see :meth:`inertia_force`).
+
+        T is quadratic in ξ, so M_b = ∂²T/∂ξ² (a smaller graph than ∂F/∂ξ̇) and b is the
+        inertia force at ξ̇ = 0.
+        """
+        d = ca.SX.sym("d", self.n)
+        x = ca.SX.sym("x", 6 + self.n)
+        Mb = ca.hessian(self.kinetic(d, x), x)[0]
+        Mb = ca.substitute([Mb], [d, x], [ca.vec(delta), ca.vec(xi)])[0]
+        return Mb, self.inertia_force(delta, xi, ca.DM.zeros(6 + self.n))
 
     def inertia_force(self, delta, xi, xidot):
         """Generalised inertia force (6 + N): wrench (f, n) on the link frame and modal

@@ -29,7 +29,8 @@ from .bodies import LinkBody
 from .linalg import cholesky_solve
 from .modes import modal_data
 from .spatial import (axis_rotation, compose, force_cross, force_to_parent, inertia_to_parent, motion_to_child,
-                      rot_z, rpy_matrix, skew, symmetric_lower, twist_map, vee)
+                      rot_z, rotate_inertia_about, rpy_matrix, skew, symmetric_lower, translate_inertia, twist_map,
+                      vee)
 
 GRAVITY_NAMES = ("gravity.x", "gravity.y", "gravity.z")
 
@@ -268,18 +269,20 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
 
     Each link's velocity is ξ_i = (V_i, δ̇_i). Inward, the articulated inertia of the
     subtree in ξ_i-space is condensed on the modal rows (no external modal force) to a
-    6×6 inertia of the link frame, then on the joint axis (joint torque known); outward,
-    the accelerations follow. For a flexible joint (Spong) the rotor decouples: its
-    acceleration is (τ − k(q1 − q2) − c(q̇1 − q̇2)) / (n² J_r) and the link side is driven
-    by the spring and damper torque. Linear in the number of links.
+    6×6 inertia, then on the joint axis (joint torque known); outward, the accelerations
+    follow. For a flexible joint (Spong) the rotor decouples: its acceleration is
+    (τ − k(q1 − q2) − c(q̇1 − q̇2)) / (n² J_r) and the link side is driven by the spring
+    and damper torque. Linear in the number of links.
 
-    The recursion runs in one joint frame F_i per link (see :func:`_joint_frames`): z
-    along the joint axis, so the joint's motion subspace is the unit twist ω_z and its
-    transform is a rotation Rz(q) after a constant step; twists, wrenches and inertias
-    are moved between frames by the structured operators of :mod:`.spatial`, never by
-    dense 6×6 products. Rigid links carry their constant inertia in F_i; flexible links
-    work in their link frame (where the modal terms of :class:`LinkBody` live) and hand
-    the condensed 6×6 inertia to F_i.
+    The recursion runs in one joint frame F_i per link (:func:`_joint_frames`), z along
+    the joint axis: the joint's motion subspace is the unit twist ω_z and the transform
+    from the parent is a constant rotation then Rz(q) (:class:`_JointTransform`).
+    Twists, wrenches and inertias move between frames by the structured operators of
+    :mod:`.spatial`, never by dense 6×6 products. A rigid link carries its constant
+    inertia in F_i; a flexible link works in its link frame, where the modal terms of
+    :class:`LinkBody` live, and hands the condensed 6×6 inertia on to F_i. The joint's
+    rank-one condensation is applied after the transform to the parent, with Xᵀ U
+    (U = I s), which shortens the dependency chains of both passes.
     """
     lay = chain.layout
     nb = len(chain.bodies)
@@ -300,89 +303,87 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
             joint_torque.append(tau[i])
             armature.append(B)
     frames = _joint_frames(chain)
-    # outward: velocities, velocity-product accelerations c_i and body terms, in F_i
-    steps, cs, terms, links = [], [], [], []
+    # outward: twists V_i, velocity-product accelerations c_i and body terms, in F_i
+    Xs, cs, terms, flex = [], [], [], []
     V_out = ca.SX.zeros(6, 1)       # twist of the parent's outgoing frame (base: at rest)
     rate_out = ca.SX.zeros(6, 1)    # velocity-product part of that frame's acceleration
     for i, body in enumerate(chain.bodies):
         fr = frames[i]
         il = lay.link[i]
-        angle = q[il] + fr.theta if fr.theta else q[il]
-        joint_step = (rot_z(ca.cos(angle), ca.sin(angle)), ca.DM([0.0, 0.0, fr.d]))
-        st = [fr.pre, joint_step]
-        V = _motion_steps(st, V_out)
+        X = _JointTransform(fr, q[il] + fr.theta if fr.theta else q[il])
+        V = X.motion(V_out)
         V[5] = V[5] + v[il]
-        # (∂X/∂q q̇) X⁻¹ V = V ×_m (ω_z q̇) = q̇ (v_y, −v_x, 0, ω_y, −ω_x, 0)
-        c = _motion_steps(st, rate_out) + v[il] * ca.vertcat(V[1], -V[0], 0, V[4], -V[3], 0)
+        # Ẋ X⁻¹ V = V ×_m (ω_z q̇) = q̇ (v_y, −v_x, 0, ω_y, −ω_x, 0)
+        c = X.motion(rate_out) + v[il] * ca.vertcat(V[1], -V[0], 0, V[4], -V[3], 0)
         if body.n:
             d, dd = q[lay.deltas[i]], v[lay.deltas[i]]
-            to_link = (ca.DM(fr.C.T), ca.DM.zeros(3, 1))   # link frame in F_i
-            V_link = motion_to_child(*to_link, V)
+            Ct = ca.DM(fr.C.T)                      # the link frame in F_i is (Cᵀ, 0)
+            V_link = motion_to_child(Ct, _ZERO3, V)
             Mb, b = body.inertia_terms(d, ca.vertcat(V_link, dd))
             b[6:] = b[6:] + body.stiffness_force(d)
             R_E, p_E = body.distal(d)
-            _, J = body.distal_maps(d)
+            J = body.distal_maps(d)[1]
             V_out = motion_to_child(R_E, p_E, V_link) + J @ dd
-            rate_out = ca.jtimes(V_out, d, dd)        # Ȧ V + J̇ δ̇ (V, δ̇ held)
-            links.append((to_link, R_E, p_E, J))
+            rate_out = ca.jtimes(V_out, d, dd)      # Ȧ V + J̇ δ̇ at fixed (V, δ̇)
+            flex.append((Ct, R_E, p_E, J))
         else:
-            to_link = (ca.DM(fr.C.T), ca.DM([0.0, 0.0, -fr.t]))
-            Mb = _rigid_body_inertia(inertia_to_parent(*to_link, body.inertia_terms(d_empty := ca.SX(0, 1),
-                                                                                     ca.SX.zeros(6, 1))[0]))
+            Mb_link = body.inertia_terms(ca.SX(0, 1), ca.SX.zeros(6, 1))[0]
+            Mb = _rigid_inertia(inertia_to_parent(ca.DM(fr.C.T), ca.DM([0.0, 0.0, -fr.t]), Mb_link))
             b = force_cross(V, Mb @ V)
             V_out, rate_out = V, ca.SX.zeros(6, 1)
-            links.append(None)
-        steps.append(st)
+            flex.append(None)
+        Xs.append(X)
         cs.append(c)
         terms.append([Mb, b])
     # inward: articulated inertias, condensed on the modal rows, then on the joint axis
     cond = [None] * nb
     for i in reversed(range(nb)):
         IA, pA = terms[i]
-        if chain.bodies[i].n:
-            to_link = links[i][0]
-            Ivd, Idd = IA[0:6, 6:], IA[6:, 6:]
-            Kd = cholesky_solve(Idd, ca.horzcat(IA[6:, 0:6], pA[6:]))    # I_δδ⁻¹ [I_δV, p_δ]
-            Ibar = inertia_to_parent(*to_link, symmetric_lower(IA[0:6, 0:6] - Ivd @ Kd[:, 0:6]))
-            pbar = force_to_parent(*to_link, pA[0:6] - Ivd @ Kd[:, 6])
+        if flex[i]:
+            Ct = flex[i][0]
+            Ivd = IA[0:6, 6:]
+            Kd = cholesky_solve(IA[6:, 6:], ca.horzcat(IA[6:, 0:6], pA[6:]))    # I_δδ⁻¹ [I_δV, p_δ]
+            Ibar = inertia_to_parent(Ct, _ZERO3, symmetric_lower(IA[0:6, 0:6] - Ivd @ Kd[:, 0:6]))
+            pbar = force_to_parent(Ct, _ZERO3, pA[0:6] - Ivd @ Kd[:, 6])
         else:
             Kd, Ibar, pbar = None, IA, pA
-        c = cs[i]
+        c, X = cs[i], Xs[i]
         U = Ibar[:, 5]
         Dinv = 1 / (U[5] + armature[i])
-        u = joint_torque[i] - (ca.dot(U, c) + pbar[5])
-        cond[i] = (Kd, U, Dinv, u)
-        if i > 0:
-            W = U * Dinv
-            Ia = symmetric_lower(Ibar - W @ U.T)
-            pa = pbar + Ibar @ c + W * u
-            for R, p in reversed(steps[i]):
-                Ia = inertia_to_parent(R, p, Ia)
-                pa = force_to_parent(R, p, pa)
-            parent = links[i - 1]
-            if parent is None:
-                terms[i - 1][0] = terms[i - 1][0] + Ia
-                terms[i - 1][1] = terms[i - 1][1] + pa
-            else:
-                _, R_E, p_E, J = parent
-                Y = Ia @ J
-                cross = force_to_parent(R_E, p_E, Y)
-                terms[i - 1][0] = terms[i - 1][0] + ca.vertcat(
-                    ca.horzcat(inertia_to_parent(R_E, p_E, Ia), cross),
-                    ca.horzcat(cross.T, symmetric_lower(J.T @ Y)))
-                terms[i - 1][1] = terms[i - 1][1] + ca.vertcat(force_to_parent(R_E, p_E, pa), J.T @ pa)
+        u = joint_torque[i] - (_dot(U, c) + pbar[5])
+        if i == 0:
+            cond[i] = (Kd, U, Dinv, u)
+            continue
+        # Xᵀ (Ī − U Uᵀ/D) X and Xᵀ (p̄ + Ī c + U u/D), the rank-one part after the transform
+        Ut = X.force(U)
+        Wt = Ut * Dinv
+        Ia = symmetric_lower(X.inertia(Ibar) - Wt @ Ut.T)
+        pa = X.force(pbar + Ibar @ c) + Wt * u
+        cond[i] = (Kd, Ut, Dinv, u)
+        if flex[i - 1] is None:
+            terms[i - 1][0] = terms[i - 1][0] + Ia
+            terms[i - 1][1] = terms[i - 1][1] + pa
+        else:   # into the parent's ξ-space through its distal map [A J], A = twist_map(R_E, p_E)
+            _, R_E, p_E, J = flex[i - 1]
+            Y = Ia @ J
+            AtY = force_to_parent(R_E, p_E, Y)
+            terms[i - 1][0] = terms[i - 1][0] + ca.vertcat(
+                ca.horzcat(inertia_to_parent(R_E, p_E, Ia), AtY),
+                ca.horzcat(AtY.T, symmetric_lower(J.T @ Y)))
+            terms[i - 1][1] = terms[i - 1][1] + ca.vertcat(force_to_parent(R_E, p_E, pa), J.T @ pa)
     # outward: accelerations
     a_out = ca.vertcat(-g, ca.DM.zeros(3, 1))   # base accelerates at −g (gravity)
     for i, body in enumerate(chain.bodies):
-        Kd, U, Dinv, u = cond[i]
-        Xa = _motion_steps(steps[i], a_out)
-        qdd = (u - ca.dot(U, Xa)) * Dinv               # u already holds −sᵀ I c
+        Kd, Ut, Dinv, u = cond[i]
+        a = Xs[i].motion(a_out)
+        # q̈ = (u − Uᵀ X a_parent)/D, with (Xᵀ U)ᵀ a_parent; u already holds −sᵀ Ī c
+        qdd = (u - _dot(Ut, a if i == 0 else a_out)) * Dinv
         acc[lay.link[i]] = qdd
-        a = Xa + cs[i]
+        a = a + cs[i]
         a[5] = a[5] + qdd
-        if body.n:
-            to_link, R_E, p_E, J = links[i]
-            a_link = motion_to_child(*to_link, a)
+        if flex[i]:
+            Ct, R_E, p_E, J = flex[i]
+            a_link = motion_to_child(Ct, _ZERO3, a)
             dd = -(Kd[:, 0:6] @ a_link + Kd[:, 6])
             for k, idx in enumerate(range(lay.deltas[i].start, lay.deltas[i].stop)):
                 acc[idx] = dd[k]
@@ -392,32 +393,66 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
     return ca.vertcat(*acc)
 
 
+_ZERO3 = ca.DM.zeros(3, 1)
+
+
+class _JointTransform:
+    """The twist map X_i from the parent's outgoing frame to the joint frame F_i, applied
+    blockwise: F_i = (R, 0) ∘ (Rz(angle), p) with R a constant rotation and p (m) the
+    origin of F_i after it; angle (rad) is the link angle plus a constant offset. R is
+    Rx(alpha) between Denavit–Hartenberg frames (often the identity), else general
+    (alpha None)."""
+
+    def __init__(self, frame, angle):
+        self.R = ca.DM(frame.R)
+        self.alpha = frame.alpha
+        self.p = ca.DM(frame.p)
+        self.c, self.s = ca.cos(angle), ca.sin(angle)
+        self.Rz = rot_z(self.c, self.s)
+
+    def motion(self, V):
+        """X V: a twist of the parent frame seen in F_i."""
+        return motion_to_child(self.Rz, self.p, motion_to_child(self.R, _ZERO3, V))
+
+    def force(self, F):
+        """Xᵀ F: a wrench on F_i (6 × k) about the parent frame."""
+        return force_to_parent(self.R, _ZERO3, force_to_parent(self.Rz, self.p, F))
+
+    def inertia(self, I):
+        """Xᵀ I X: a symmetric inertia of F_i about the parent frame."""
+        I = translate_inertia(self.p, rotate_inertia_about(2, self.c, self.s, I))
+        if self.alpha is None:
+            return inertia_to_parent(self.R, _ZERO3, I)
+        return rotate_inertia_about(0, np.cos(self.alpha), np.sin(self.alpha), I)
+
+
 @dataclass
 class _JointFrame:
-    """Joint frame F_i of link i for the articulated-body recursion (numeric, SI units).
+    """Joint frame F_i of link i (numeric, SI units).
 
-    F_i sits on the joint axis with z along it: its pose in the link frame is
-    (C, t·axis) with C e_z = axis. Its pose in the parent's outgoing frame (base, F_{i−1}
-    of a rigid parent, distal frame of a flexible one) is ``pre`` ∘ (Rz(q + theta),
-    (0, 0, d)), q the link angle.
+    F_i lies on the joint axis with z along it; its pose in the link frame is
+    (C, t·axis), C e_z = axis. In the parent's outgoing frame (base, F_{i−1} of a rigid
+    parent, distal frame of a flexible one) it is (R, 0) ∘ (Rz(q + theta), p), q the
+    link angle; R = Rx(alpha) unless alpha is None.
     """
 
     C: np.ndarray
     t: float
-    pre: tuple          # constant step (R, p), as DM
-    theta: float        # rad
-    d: float            # m
+    R: np.ndarray
+    alpha: float | None
+    p: np.ndarray
+    theta: float
 
 
 def _joint_frames(chain: Chain) -> list:
-    """Joint frames chosen so the constant steps between them are cheap.
+    """Joint frames chosen so that the constant parts of the joint transforms are cheap.
 
-    F_i of a rigid link that has a successor is a modified Denavit–Hartenberg frame: its
-    x axis along the common normal from joint axis i to joint axis i+1, its origin at the
-    normal's foot. The step from F_i to joint i+1 is then Tx(a) Rx(α) — one elementary
-    rotation and translation — followed by the joint step Rz(q + θ) Tz(d). Other links
-    (the last, flexible ones) take C as the smallest rotation carrying z to the axis and
-    t = 0, so F_i is their link frame for a z axis.
+    F_i of a rigid link with a successor is a modified Denavit–Hartenberg frame: x along
+    the common normal from joint axis i to joint axis i+1, origin at its foot on axis i.
+    The transform to F_{i+1} is then Tx(a) Rx(α) Tz(d) Rz(q + θ): R = Rx(α), p = (a, 0, d).
+    The last link and flexible links, whose outgoing frame is fixed by the body, take C as
+    the smallest rotation carrying z to the axis and t = 0 (F_i is the link frame for a z
+    axis); their successor gets a general constant R.
     """
     spec = chain.spec
     nb = len(chain.bodies)
@@ -428,7 +463,7 @@ def _joint_frames(chain: Chain) -> list:
     for i, body in enumerate(chain.bodies):
         a = axes[i]
         if body.n == 0 and i + 1 < nb:
-            # next axis in link i's frame: through P (the rigid distal frame is at L e_x)
+            # axis i+1 in link i's frame passes through P (the rigid distal frame is at L e_x)
             P = np.array([body.length, 0.0, 0.0]) + p0s[i + 1]
             x, t = _common_normal(a, P, R0s[i + 1] @ axes[i + 1])
             Cs.append(np.column_stack([x, np.cross(a, x), a]))
@@ -438,50 +473,44 @@ def _joint_frames(chain: Chain) -> list:
             ts.append(0.0)
     frames = []
     for i in range(nb):
-        # F_i at q = 0 in the parent's distal frame (the base for i = 0)
+        # pose (Rk, pk) of F_i at q = 0 in the parent's distal frame (the base for i = 0) ...
         Rk, pk = R0s[i] @ Cs[i], p0s[i] + ts[i] * (R0s[i] @ axes[i])
-        if i > 0 and chain.bodies[i - 1].n == 0:
+        if i > 0 and chain.bodies[i - 1].n == 0:    # ... or in F_{i-1} for a rigid parent
             Cp, tp = Cs[i - 1], ts[i - 1]
             Rk, pk = Cp.T @ Rk, Cp.T @ (pk + np.array([chain.bodies[i - 1].length, 0.0, 0.0]) - tp * axes[i - 1])
-        # split off the joint-side part Rz(θ) Tz(d), which merges with Rz(q)
-        z = Rk[:, 2]
-        d = float(pk @ z)
+        # Rk = R Rz(θ): θ turns the parent's x axis into the xz plane of R's frame
         u = Rk.T[:, 0]
         theta = float(np.arctan2(-u[1], u[0]))
-        R1 = Rk @ _rz(-theta)
-        p1 = pk - d * z
-        tol = 1e-12 * max(1.0, np.linalg.norm(pk))
-        if np.allclose(R1[:, 0], [1.0, 0.0, 0.0], rtol=0, atol=1e-12) and np.all(np.abs(p1[1:]) <= tol):
-            alpha = np.arctan2(R1[2, 1], R1[1, 1])       # Denavit–Hartenberg: exact Tx(a) Rx(α)
-            R1 = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(alpha), -np.sin(alpha)], [0.0, np.sin(alpha), np.cos(alpha)]])
-            p1 = np.array([p1[0], 0.0, 0.0])
-        frames.append(_JointFrame(Cs[i], ts[i], (ca.DM(R1), ca.DM(p1)), theta, d))
+        R = Rk @ _rz(-theta)
+        alpha = None
+        if abs(R[0, 0] - 1.0) < 1e-12:                # Denavit–Hartenberg: exactly Rx(α)
+            alpha = float(np.arctan2(R[2, 1], R[1, 1]))
+            R = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(alpha), -np.sin(alpha)], [0.0, np.sin(alpha), np.cos(alpha)]])
+        p = R.T @ pk
+        p[np.abs(p) < 1e-12 * max(1.0, np.abs(p).max())] = 0.0
+        frames.append(_JointFrame(Cs[i], ts[i], R, alpha, p, theta))
     return frames
 
 
 def _common_normal(a, P, b):
     """(x, t): unit common normal from the line {t a} to the line {P + s b} and the
-    parameter t of its foot on the first line (a, b unit)."""
+    parameter t of its foot on the first line (a, b unit; any normal for parallel lines)."""
     n = np.cross(a, b)
     if np.linalg.norm(n) > 1e-9:
         ab = float(a @ b)
         t = float((P @ a - ab * (P @ b)) / (1.0 - ab * ab))
-        x = n / np.linalg.norm(n)
-        if (P - t * a) @ x < 0:
-            x = -x
-        return x, t
-    w = P - (P @ a) * a                     # parallel axes: normal through the link origin
+        return n / np.linalg.norm(n), t
+    w = P - (P @ a) * a                     # parallel axes: the normal through the link origin
     if np.linalg.norm(w) > 1e-9:
         return w / np.linalg.norm(w), 0.0
-    return _z_to(a)[:, 0], 0.0              # coincident axes: any normal
+    return _z_to(a)[:, 0], 0.0              # coincident axes
 
 
 def _z_to(a) -> np.ndarray:
     """Smallest rotation carrying e_z to the unit vector a (exact for coordinate axes)."""
-    k = np.array([-a[1], a[0], 0.0])        # e_z × a
     if a[2] < -1.0 + 1e-12:
         return np.diag([1.0, -1.0, -1.0])
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    K = np.array([[0.0, 0.0, a[0]], [0.0, 0.0, a[1]], [-a[0], -a[1], 0.0]])    # [e_z × a]×
     return np.eye(3) + K + K @ K / (1.0 + a[2])
 
 
@@ -490,19 +519,19 @@ def _rz(theta) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _motion_steps(steps, V):
-    """A twist of the first frame of a chain of steps (R, p), seen in the last frame."""
-    for R, p in steps:
-        V = motion_to_child(R, p, V)
-    return V
-
-
-def _rigid_body_inertia(M):
-    """A 6×6 rigid-body inertia rebuilt from its mass, first moment and rotational block,
-    so that its structural zeros are exact: [[m 1, −[h]×], [[h]×, I_o]]."""
-    h = vee(M[3:6, 0:3])
-    Hx = skew(h)
+def _rigid_inertia(M):
+    """The 6×6 rigid-body inertia M rebuilt from its mass, first moment h and rotational
+    block I_o, so that its structural zeros are exact: [[m 1, −[h]×], [[h]×, I_o]]."""
+    Hx = skew(vee(M[3:6, 0:3]))
     return ca.vertcat(ca.horzcat(M[0, 0] * ca.DM.eye(3), -Hx), ca.horzcat(Hx, symmetric_lower(M[3:6, 3:6])))
+
+
+def _dot(a, b):
+    """aᵀ b summed as a balanced tree (a shorter dependency chain than a running sum)."""
+    terms = [a[k] * b[k] for k in range(a.numel())]
+    while len(terms) > 1:
+        terms = [terms[k] + terms[k + 1] if k + 1 < len(terms) else terms[k] for k in range(0, len(terms), 2)]
+    return terms[0]
 
 
 def _dmap(Mx, x, xdot):

@@ -126,16 +126,55 @@ def inertia_to_parent(R, p, I):
     """twist_map(R, p).T @ I @ twist_map(R, p) for a symmetric 6×6 inertia I (twist order
     (v, ω)) of the child frame at (R, p): the same inertia about the parent frame.
 
-    With I = [[M, H], [Hᵀ, N]]: rotate the blocks (R M Rᵀ, R H Rᵀ, R N Rᵀ), then shift by
-    P = [p]×: H' = H − M P, N' = N + P H' + (P H)ᵀ. Only the 21 unique entries are formed.
+    With I = [[M, H], [Hᵀ, N]]: rotate the blocks (R M Rᵀ, R H Rᵀ, R N Rᵀ), then
+    :func:`translate_inertia`. Only the 21 unique entries are formed.
     """
     M = symmetric_lower(R @ I[0:3, 0:3] @ R.T)
     H = R @ I[0:3, 3:6] @ R.T
-    N = R @ I[3:6, 3:6] @ R.T
+    N = symmetric_lower(R @ I[3:6, 3:6] @ R.T)
+    return translate_inertia(p, ca.vertcat(ca.horzcat(M, H), ca.horzcat(H.T, N)))
+
+
+def translate_inertia(p, I):
+    """inertia_to_parent(1, p, I): a symmetric inertia of a frame at p (parent axes) about
+    the parent's origin. With P = [p]×: H' = H − M P, N' = N + P H' + (P H)ᵀ."""
+    M, H, N = I[0:3, 0:3], I[0:3, 3:6], I[3:6, 3:6]
     P = skew(p)
     H2 = H - M @ P
     N2 = symmetric_lower(N + P @ H2 + (P @ H).T)
     return ca.vertcat(ca.horzcat(M, H2), ca.horzcat(H2.T, N2))
+
+
+def rotate_inertia_about(axis, c, s, I):
+    """inertia_to_parent(R, 0, I) for R the rotation about the coordinate axis ``axis``
+    (0, 1, 2 for x, y, z) of cosine c and sine s, by the double-angle form: in the plane
+    (i, j) of the rotation a 2×2 block B becomes B + [[−t, r], [r, t]] with
+    t = s² (B_ii − B_jj) + cs (B_ij + B_ji), r = cs (B_ii − B_jj) − s² (B_ij + B_ji),
+    the rows and columns of the axis turn by (c, s), and the axis entry is unchanged.
+    """
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    ss, cs = s * s, c * s
+
+    def block(B, sym):
+        out = ca.SX(B)
+        delta = B[i, i] - B[j, j]
+        sigma = 2 * B[i, j] if sym else B[i, j] + B[j, i]
+        t = ss * delta + cs * sigma
+        r = cs * delta - ss * sigma
+        out[i, i] = B[i, i] - t
+        out[j, j] = B[j, j] + t
+        out[i, j] = B[i, j] + r
+        out[j, i] = B[j, i] + r
+        out[i, axis] = c * B[i, axis] - s * B[j, axis]
+        out[j, axis] = s * B[i, axis] + c * B[j, axis]
+        out[axis, i] = c * B[axis, i] - s * B[axis, j]
+        out[axis, j] = s * B[axis, i] + c * B[axis, j]
+        return symmetric_lower(out) if sym else out
+
+    M = block(I[0:3, 0:3], True)
+    H = block(I[0:3, 3:6], False)
+    N = block(I[3:6, 3:6], True)
+    return ca.vertcat(ca.horzcat(M, H), ca.horzcat(H.T, N))
 
 
 def force_cross(V, F):

@@ -1,0 +1,154 @@
+"""Forward simulation against analytic solutions, energy balance and linear frequencies."""
+
+import numpy as np
+import pytest
+from scipy.integrate import simpson
+
+import flexoc
+from flexoc.simulate import simulate
+from flexoc.trajectory import Trajectory
+
+PAPER = "configs/paper_single_link.yaml"
+PULSE = {"expression": "sin(pi*t)", "from": 0, "to": 2}
+
+
+def test_rigid_link_rigid_joint_under_the_sine_pulse():
+    """J θ̈ = sin(πt) on [0, 2], 0 after: θ = (t/π − sin(πt)/π²)/J, then constant.
+
+    rtol 1e-10 makes the integration error ~1e-10 rad; we assert 1e-7 as the brief."""
+    J = 0.7 + 0.6915 * 1.8**3 / 3
+    robot = flexoc.load_robot({
+        "name": "rigid", "joints": [{"gear_ratio": 10, "rotor_inertia": 7e-3}],
+        "links": [{"rigid": True, "length": 1.8, "mass_per_length": 0.6915}],
+    })
+    traj = simulate(robot, 4.0, torque=[PULSE], dt_out=0.01, rtol=1e-10, atol=1e-12)
+    t = traj.t
+    exact = np.where(t <= 2, (t / np.pi - np.sin(np.pi * t) / np.pi**2) / J, 2 / (np.pi * J))
+    assert traj.success
+    assert np.max(np.abs(traj.column("q1") - exact)) < 1e-7
+    assert np.allclose(traj.column("tau_1"), np.where(t <= 2, np.sin(np.pi * t), 0.0), atol=1e-15)
+
+
+def test_energy_is_conserved_without_damping_or_input():
+    """From a deformed start, free and undamped: K + V constant to 1e-6 relative over 10 s.
+
+    IDAS is a BDF method, which damps oscillations numerically: the drift over 10 s scales
+    like rtol^0.8 (measured: 8.6e-5 at rtol 1e-8, 1.7e-6 at 1e-10, 6.4e-7 at 3e-11), so
+    this conservation check runs at rtol 3e-11."""
+    robot = flexoc.load_robot(PAPER)
+    q0 = robot.q0()
+    q0[robot.coordinates.index("d1_1")] = 0.1
+    q0[robot.coordinates.index("d1_2")] = -0.01
+    q0[robot.coordinates.index("q1_motor")] = 0.05
+    traj = simulate(robot, 10.0, q0=q0, dt_out=0.01, rtol=3e-11, atol=3e-13)
+    E = traj.energy["total"]
+    assert traj.success
+    assert np.max(np.abs(E - E[0])) < 1e-6 * E[0]
+
+
+def test_energy_lost_equals_the_damping_work():
+    """E(0) − E(t) = ∫ c (q̇1 − q̇2)² dt, to 1e-5 of the energy lost.
+
+    The damping power has fast content (the motor–link spring mode): Simpson's rule on a
+    0.2 ms output grid integrates it to ~1e-6; on a 1 ms grid it would err by 1e-3."""
+    robot = flexoc.load_robot(PAPER, overrides={"joints.1.damping": 2.0})
+    q0 = robot.q0()
+    q0[robot.coordinates.index("d1_1")] = 0.1
+    q0[robot.coordinates.index("q1_motor")] = 0.05
+    traj = simulate(robot, 4.0, q0=q0, dt_out=0.0002, rtol=1e-10, atol=1e-12)
+    E = traj.energy["total"]
+    rate = 2.0 * (traj.column("v_q1_motor") - traj.column("v_q1_link")) ** 2
+    dissipated = simpson(rate, x=traj.t)
+    lost = E[0] - E[-1]
+    assert lost > 0.5 * E[0]                  # the damper did take most of the energy
+    assert abs(lost - dissipated) < 1e-5 * lost
+
+
+def test_small_free_vibration_has_the_linearised_frequency():
+    """Started along the first flexible eigenvector, the free response oscillates at the
+    frequency natural_frequencies() gives (zero crossings over 8 periods, 0.5 %)."""
+    robot = flexoc.load_robot(PAPER)
+    import scipy.linalg
+
+    q = robot.q0()
+    K = np.array(robot.functions["stiffness"](q, robot.p0)[0])
+    M = robot.mass_matrix(q)
+    lam, vec = scipy.linalg.eigh(0.5 * (K + K.T), M)
+    k = int(np.argmax(lam > 1e-8 * lam.max()))
+    f_lin = robot.natural_frequencies()[k]
+    mode = vec[:, k] / np.max(np.abs(vec[:, k])) * 1e-4
+    traj = simulate(robot, 8.0 / f_lin, q0=q + mode, t_eval=np.linspace(0, 8.0 / f_lin, 4001))
+    y = traj.column("d1_1")
+    crossings = traj.t[:-1][np.sign(y[:-1]) != np.sign(y[1:])]
+    period = 2 * np.mean(np.diff(crossings))
+    assert 1 / period == pytest.approx(f_lin, rel=5e-3)
+
+
+def test_response_converges_as_modes_are_added():
+    """Paper case k = 50: the link angle and the tip deflection change less and less from 1
+    to 4 bending modes (the README gives the numbers)."""
+    runs = {}
+    for n in (1, 2, 3, 4):
+        robot = flexoc.load_robot(PAPER, overrides={"links.1.modes.bending_y": n})
+        runs[n] = simulate(robot, 4.0, torque=[PULSE], dt_out=0.01, rtol=1e-7, atol=1e-9)
+    diff = {n: np.max(np.abs(runs[n].column("tip1_y") - runs[4].column("tip1_y"))) for n in (1, 2, 3)}
+    peak = np.max(np.abs(runs[4].column("tip1_y")))
+    assert diff[1] > diff[2] > diff[3]
+    assert diff[3] < 0.02 * peak
+
+
+def test_prescribed_motion_reports_the_reaction_torque():
+    """A rigid link driven along θ = 0.3 t² needs τ = J θ̈ = 0.6 J."""
+    robot = flexoc.load_robot({
+        "name": "rigid", "joints": [{"gear_ratio": 10, "rotor_inertia": 7e-3}],
+        "links": [{"rigid": True, "length": 1.8, "mass_per_length": 0.6915}],
+    })
+    J = 0.7 + 0.6915 * 1.8**3 / 3
+    traj = simulate(robot, 1.0, prescribed={1: "0.3*t**2"}, dt_out=0.1)
+    assert np.allclose(traj.column("q1"), 0.3 * traj.t**2, rtol=0, atol=1e-14)
+    assert np.allclose(traj.column("tau_1"), 0.6 * J, rtol=1e-12)
+
+
+def test_a_failed_integration_returns_the_partial_trajectory():
+    robot = flexoc.load_robot(PAPER)
+    traj = simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, progress=True)
+    assert not traj.success and traj.status == -1
+    assert "IDAS failed between t = " in traj.message and "Try:" in traj.message
+    assert 0.5 < traj.t[-1] < 1.0 + 1e-9
+    with pytest.raises(flexoc.SolverError, match="failed between"):
+        simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, raise_on_failure=True)
+
+
+def test_idas_and_cvodes_agree():
+    robot = flexoc.load_robot(PAPER)
+    a = simulate(robot, 3.0, torque=[PULSE], rtol=1e-9, atol=1e-11)
+    b = simulate(robot, 3.0, torque=[PULSE], rtol=1e-9, atol=1e-11, integrator="cvodes")
+    assert np.max(np.abs(a.q - b.q)) < 1e-6
+
+
+def test_trajectory_files_round_trip(tmp_path):
+    robot = flexoc.load_robot(PAPER)
+    traj = simulate(robot, 0.5, torque=[PULSE], dt_out=0.05)
+    path = traj.to_csv(tmp_path / "run.csv")
+    header = path.read_text().splitlines()[1].split(",")
+    assert header[:6] == ["t", "q1_motor", "q1_link", "d1_1", "d1_2", "d1_3"]
+    assert "v_q1_motor" in header and "tau_1" in header and "tip1_y" in header and "energy_total" in header
+    back = Trajectory.from_csv(path)
+    assert back.success and back.coordinates == robot.coordinates
+    assert np.array_equal(back.q, traj.q) and np.array_equal(back.tau, traj.tau)
+    assert np.array_equal(back.column("tip1_y"), traj.column("tip1_y"))
+    npz = Trajectory.from_npz(traj.to_npz(tmp_path / "run.npz"))
+    assert np.array_equal(npz.a, traj.a)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.npz"]     # no temporaries left
+
+
+def test_bad_arguments_are_reported():
+    robot = flexoc.load_robot(PAPER)
+    with pytest.raises(flexoc.ModelError, match="`integrator` must be one of idas, cvodes"):
+        simulate(robot, 1.0, integrator="euler")
+    with pytest.raises(flexoc.ModelError, match="not a multiple of `dt_out`"):
+        simulate(robot, 1.005, dt_out=0.01)
+    with pytest.raises(flexoc.ModelError, match="`torque` has 2 entries; the robot has 1"):
+        simulate(robot, 1.0, torque=[0.0, 1.0])
+    with pytest.raises(flexoc.ConfigError, match="unknown name 'x'"):
+        simulate(robot, 1.0, torque=["sin(x)"])
