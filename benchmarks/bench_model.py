@@ -87,7 +87,7 @@ def pinocchio_row(desc, rng):
     except ImportError:
         return None
     sys.path.insert(0, "tests")
-    from test_pinocchio import pinocchio_model   # the test's independent model builder
+    from test_pinocchio import pinocchio_model  # the test's independent model builder
 
     model = pinocchio_model(desc)
     model.gravity = pin.Motion(np.r_[desc["gravity"], 0, 0, 0])

@@ -42,6 +42,7 @@ def spatial_chain(n_links: int, *, bending_modes: int = 0, flexible_joints: bool
                           "com": (rng.normal(size=3) * 0.1 + [length / 2, 0, 0]).tolist(),
                           "inertia": inertia.tolist()})
         else:
+            modes = {"bending_y": bending_modes, "bending_z": bending_modes}
             links.append({"length": length, "density": 2700.0, "area": 4.0e-4, "youngs_modulus": 7.0e10,
-                          "Iy": 2.0e-9, "Iz": 3.0e-9, "modes": {"bending_y": bending_modes, "bending_z": bending_modes}})
+                          "Iy": 2.0e-9, "Iz": 3.0e-9, "modes": modes})
     return {"name": f"chain{n_links}", "gravity": list(gravity), "joints": joints, "links": links}

@@ -237,7 +237,6 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
         Mz, r0 = (np.array(z) for z in z_fun(xk, np.zeros(len(free)), 0.0, np.r_[p, tk]))
         return np.linalg.solve(Mz, -r0.ravel())
 
-    z0 = consistent_z(x0, grid[0])
 
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000}
     if max_step:
@@ -264,6 +263,8 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     wall = time.perf_counter()
     success, status, message = True, 0, None
     xk = x0
+    if not free:        # every coordinate prescribed: nothing to integrate
+        xs, ts, bounds = [x0] * len(grid), list(grid), bounds[:1]
     try:
         for b0, b1 in zip(bounds[:-1], bounds[1:]):
             rel = tuple(np.round(grid[b0 + 1:b1 + 1] - grid[b0], 12))

@@ -159,7 +159,7 @@ def test_kinetic_and_gravity_energy_equal_field_integrals():
         fs = 0.0
         for j in range(2):
             for k in range(2):
-                fs += dy[j] * dy[k] * quad(lambda s: slope_y[j](s) * slope_y[k](s), 0, x, epsabs=1e-14)[0]
+                fs += dy[j] * dy[k] * quad(lambda s, j=j, k=k: slope_y[j](s) * slope_y[k](s), 0, x, epsabs=1e-14)[0]
         fs += d3 * d3 * quad(lambda s: phi[0][1](s) ** 2, 0, x, epsabs=1e-14)[0]
         local = np.array([x - 0.5 * fs, d1 * phi[0][0](x) + d2 * phi[1][0](x), d3 * phi[0][0](x)])
         c, s = np.cos(th), np.sin(th)

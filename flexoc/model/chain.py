@@ -28,9 +28,22 @@ import numpy as np
 from .bodies import LinkBody
 from .linalg import cholesky_solve
 from .modes import modal_data
-from .spatial import (axis_rotation, compose, force_cross, force_to_parent, inertia_to_parent, motion_to_child,
-                      rot_z, rotate_inertia_about, rpy_matrix, skew, symmetric_lower, translate_inertia, twist_map,
-                      vee)
+from .spatial import (
+    axis_rotation,
+    compose,
+    force_cross,
+    force_to_parent,
+    inertia_to_parent,
+    motion_to_child,
+    rot_z,
+    rotate_inertia_about,
+    rpy_matrix,
+    skew,
+    symmetric_lower,
+    translate_inertia,
+    twist_map,
+    vee,
+)
 
 GRAVITY_NAMES = ("gravity.x", "gravity.y", "gravity.z")
 
@@ -43,7 +56,8 @@ class Layout:
     motor: list = field(default_factory=list)    # index of the actuated coordinate of joint i
     link: list = field(default_factory=list)     # index of the link angle of joint i
     flexible: list = field(default_factory=list)
-    deltas: list = field(default_factory=list)   # slice of link i's modal coordinates
+    deltas: list = field(default_factory=list)   # slice of link i's modal coordinates; index SX
+    #   vectors as x[slice, 0]: CasADi slices a 1×1 matrix with a 1-D slice into 1×0
 
     @property
     def nq(self) -> int:
@@ -137,7 +151,7 @@ class Chain:
         for i, body in enumerate(self.bodies):
             T = compose(T, self.joint_transform(i, q[lay.link[i]]))
             out.append((f"link{i + 1}", T))
-            T = compose(T, body.distal(q[lay.deltas[i]]))
+            T = compose(T, body.distal(q[lay.deltas[i], 0]))
             out.append((f"link{i + 1}_distal", T))
         return out
 
@@ -157,8 +171,8 @@ class Chain:
             dp = ca.jtimes(p, q, v)
             W = R.T @ dR
             V = ca.vertcat(R.T @ dp, 0.5 * ca.vertcat(W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]))
-            delta = q[lay.deltas[i]]
-            T = T + body.kinetic(delta, ca.vertcat(V, v[lay.deltas[i]]))
+            delta = q[lay.deltas[i], 0]
+            T = T + body.kinetic(delta, ca.vertcat(V, v[lay.deltas[i], 0]))
             m, s = body.mass_and_first_moment(delta)
             Vg = Vg - ca.dot(g, m * p + R @ s) - body.tip_mass * ca.dot(g, pd_)
             Ve = Ve + body.elastic(delta)
@@ -194,7 +208,7 @@ class Chain:
         Q = ca.SX.zeros(lay.nq, 1)
         for i, body in enumerate(self.bodies):
             if body.n:
-                Q[lay.deltas[i]] = body.stiffness_force(q[lay.deltas[i]])
+                Q[lay.deltas[i]] = body.stiffness_force(q[lay.deltas[i], 0])
             if lay.flexible[i]:
                 k = self.params.joint(i + 1, "stiffness")
                 c = self.params.joint(i + 1, "damping")
@@ -234,9 +248,9 @@ def recursive_inverse_dynamics(chain: Chain, q, v, a):
         V = B @ Vp + s * v[il]
         # d/dt (B(q) Vp) = B V̇p + (∂B/∂q q̇) Vp, the derivative of B by AD
         Vd = B @ Vdp + _dmap(B, q[il], v[il]) @ Vp + s * a[il]
-        d = q[lay.deltas[i]]
-        dd = v[lay.deltas[i]]
-        ddd = a[lay.deltas[i]]
+        d = q[lay.deltas[i], 0]
+        dd = v[lay.deltas[i], 0]
+        ddd = a[lay.deltas[i], 0]
         xi = ca.vertcat(V, dd)
         xid = ca.vertcat(Vd, ddd)
         xis.append(xi)
@@ -251,7 +265,7 @@ def recursive_inverse_dynamics(chain: Chain, q, v, a):
     for i in reversed(range(nb)):
         body = chain.bodies[i]
         B, s, A, J = maps[i]
-        d = q[lay.deltas[i]]
+        d = q[lay.deltas[i], 0]
         F = body.inertia_force(d, xis[i], xidots[i])
         wrench = F[0:6] + A.T @ Fchild
         if body.n:
@@ -316,7 +330,7 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
         # Ẋ X⁻¹ V = V ×_m (ω_z q̇) = q̇ (v_y, −v_x, 0, ω_y, −ω_x, 0)
         c = X.motion(rate_out) + v[il] * ca.vertcat(V[1], -V[0], 0, V[4], -V[3], 0)
         if body.n:
-            d, dd = q[lay.deltas[i]], v[lay.deltas[i]]
+            d, dd = q[lay.deltas[i], 0], v[lay.deltas[i], 0]
             Ct = ca.DM(fr.C.T)                      # the link frame in F_i is (Cᵀ, 0)
             V_link = motion_to_child(Ct, _ZERO3, V)
             Mb, b = body.inertia_terms(d, ca.vertcat(V_link, dd))
@@ -327,7 +341,7 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
             rate_out = ca.jtimes(V_out, d, dd)      # Ȧ V + J̇ δ̇ at fixed (V, δ̇)
             flex.append((Ct, R_E, p_E, J))
         else:
-            Mb_link = body.inertia_terms(ca.SX(0, 1), ca.SX.zeros(6, 1))[0]
+            Mb_link = body.inertia_terms(ca.SX(0, 1), ca.SX.zeros(6, 1))[0]     # constant
             Mb = _rigid_inertia(inertia_to_parent(ca.DM(fr.C.T), ca.DM([0.0, 0.0, -fr.t]), Mb_link))
             b = force_cross(V, Mb @ V)
             V_out, rate_out = V, ca.SX.zeros(6, 1)
@@ -351,7 +365,7 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
         U = Ibar[:, 5]
         Dinv = 1 / (U[5] + armature[i])
         u = joint_torque[i] - (_dot(U, c) + pbar[5])
-        if i == 0:
+        if i == 0:                                  # the base takes nothing; q̈_1 uses U itself
             cond[i] = (Kd, U, Dinv, u)
             continue
         # Xᵀ (Ī − U Uᵀ/D) X and Xᵀ (p̄ + Ī c + U u/D), the rank-one part after the transform
@@ -373,10 +387,10 @@ def articulated_forward_dynamics(chain: Chain, q, v, tau):
             terms[i - 1][1] = terms[i - 1][1] + ca.vertcat(force_to_parent(R_E, p_E, pa), J.T @ pa)
     # outward: accelerations
     a_out = ca.vertcat(-g, ca.DM.zeros(3, 1))   # base accelerates at −g (gravity)
-    for i, body in enumerate(chain.bodies):
+    for i in range(nb):
         Kd, Ut, Dinv, u = cond[i]
         a = Xs[i].motion(a_out)
-        # q̈ = (u − Uᵀ X a_parent)/D, with (Xᵀ U)ᵀ a_parent; u already holds −sᵀ Ī c
+        # q̈ = (u − Uᵀ X a_parent)/D as (Xᵀ U)ᵀ a_parent past the first link; u holds −sᵀ Ī c
         qdd = (u - _dot(Ut, a if i == 0 else a_out)) * Dinv
         acc[lay.link[i]] = qdd
         a = a + cs[i]
@@ -465,7 +479,7 @@ def _joint_frames(chain: Chain) -> list:
         if body.n == 0 and i + 1 < nb:
             # axis i+1 in link i's frame passes through P (the rigid distal frame is at L e_x)
             P = np.array([body.length, 0.0, 0.0]) + p0s[i + 1]
-            x, t = _common_normal(a, P, R0s[i + 1] @ axes[i + 1])
+            x, t = _common_normal(a, P, R0s[i + 1] @ axes[i + 1], body.length + np.linalg.norm(p0s[i + 1]))
             Cs.append(np.column_stack([x, np.cross(a, x), a]))
             ts.append(t)
         else:
@@ -483,33 +497,47 @@ def _joint_frames(chain: Chain) -> list:
         theta = float(np.arctan2(-u[1], u[0]))
         R = Rk @ _rz(-theta)
         alpha = None
-        if abs(R[0, 0] - 1.0) < 1e-12:                # Denavit–Hartenberg: exactly Rx(α)
-            alpha = float(np.arctan2(R[2, 1], R[1, 1]))
+        if R[0, 0] > 0 and max(np.abs(R[0, 1:]).max(), np.abs(R[1:, 0]).max()) < _ROUNDOFF:
+            alpha = float(np.arctan2(R[2, 1], R[1, 1]))     # Denavit–Hartenberg: R is Rx(α)
             R = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(alpha), -np.sin(alpha)], [0.0, np.sin(alpha), np.cos(alpha)]])
         p = R.T @ pk
-        p[np.abs(p) < 1e-12 * max(1.0, np.abs(p).max())] = 0.0
+        p[np.abs(p) < _ROUNDOFF * max(1.0, np.abs(p).max())] = 0.0
         frames.append(_JointFrame(Cs[i], ts[i], R, alpha, p, theta))
     return frames
 
 
-def _common_normal(a, P, b):
+_ROUNDOFF = 1e-14
+"""Entries of the constant joint steps below this (relative) are roundoff of exact zeros."""
+
+
+def _common_normal(a, P, b, scale):
     """(x, t): unit common normal from the line {t a} to the line {P + s b} and the
-    parameter t of its foot on the first line (a, b unit; any normal for parallel lines)."""
+    parameter t of its foot on the first line (a, b unit). If the foot is farther than a
+    few ``scale`` (m, the size of the link) — nearly parallel lines — a far frame would
+    cost digits, so the normal through t = 0 is taken (any one if the lines coincide):
+    the next step is then not Denavit–Hartenberg, only dearer."""
     n = np.cross(a, b)
     if np.linalg.norm(n) > 1e-9:
-        ab = float(a @ b)
-        t = float((P @ a - ab * (P @ b)) / (1.0 - ab * ab))
-        return n / np.linalg.norm(n), t
-    w = P - (P @ a) * a                     # parallel axes: the normal through the link origin
-    if np.linalg.norm(w) > 1e-9:
-        return w / np.linalg.norm(w), 0.0
-    return _z_to(a)[:, 0], 0.0              # coincident axes
+        t = float((P @ a - (a @ b) * (P @ b)) / (n @ n))
+        if abs(t) <= 10.0 * scale:
+            return _unit_normal(n, a), t
+    w = P - (P @ a) * a
+    if np.linalg.norm(w) > 1e-9 * scale:
+        return _unit_normal(w, a), 0.0
+    return _z_to(a)[:, 0], 0.0
+
+
+def _unit_normal(x, a) -> np.ndarray:
+    """x made exactly (to roundoff) orthogonal to the unit a and normalised."""
+    x = x - (x @ a) * a
+    return x / np.linalg.norm(x)
 
 
 def _z_to(a) -> np.ndarray:
-    """Smallest rotation carrying e_z to the unit vector a (exact for coordinate axes)."""
-    if a[2] < -1.0 + 1e-12:
-        return np.diag([1.0, -1.0, -1.0])
+    """Smallest rotation carrying e_z to the unit vector a (exact for coordinate axes);
+    for a_z < 0 the one through −a, then a half turn about x, to stay well conditioned."""
+    if a[2] < 0:
+        return _z_to(-a) @ np.diag([1.0, -1.0, -1.0])
     K = np.array([[0.0, 0.0, a[0]], [0.0, 0.0, a[1]], [-a[0], -a[1], 0.0]])    # [e_z × a]×
     return np.eye(3) + K + K @ K / (1.0 + a[2])
 

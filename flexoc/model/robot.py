@@ -133,7 +133,8 @@ class Robot:
         for i in range(len(self.spec.joints)):
             j = i + 1
             if lay.flexible[i]:
-                info[lay.motor[i]] = (lay.names[lay.motor[i]], f"joint {j} motor angle q_{j}1 (after the gearbox)", "rad")
+                info[lay.motor[i]] = (lay.names[lay.motor[i]], f"joint {j} motor angle q_{j}1 (after the gearbox)",
+                                      "rad")
                 info[lay.link[i]] = (lay.names[lay.link[i]], f"joint {j} link angle q_{j}2", "rad")
             else:
                 info[lay.motor[i]] = (lay.names[lay.motor[i]], f"joint {j} angle (rigid joint)", "rad")
