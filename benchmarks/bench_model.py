@@ -5,8 +5,8 @@ For the paper's three robots and for random spatial chains of 3, 6 and 12 flexib
 
 * build time of the three Functions (graph construction, s) and their SX instruction counts;
 * per-call time from Python, one call at a time (µs) — dominated by the call overhead;
-* per-state time batched with ``Function.map`` over 10 000 states, plain CasADi (the SX
-  virtual machine) and compiled (CasADi C code generation + gcc -O3);
+* per-state time batched with ``Function.map`` over 10 000 states held as casadi.DM,
+  plain CasADi (the SX virtual machine) and compiled (CasADi C code generation + gcc -O3);
 
 and, on the rigid-limit chains (same kinematics, rigid links and joints), the same for
 flexoc's compiled forward dynamics beside Pinocchio's CRBA, RNEA and ABA called from
@@ -55,8 +55,12 @@ def per_call_us(fn, name, X, calls=300):
 
 
 def batched_us(fn, name, X):
+    """Per-state time of ``fn.map(BATCH)`` on inputs already held as casadi.DM (converting
+    numpy arrays costs ~1 µs per state for 18 input rows, more than a small kernel)."""
+    import casadi as ca
+
     m = fn.map(BATCH)
-    a = [X[k] for k in args_for(name, X)]
+    a = [ca.DM(X[k]) for k in args_for(name, X)]
     m(*a)
     return median_time(lambda: m(*a), 3) / BATCH * 1e6
 

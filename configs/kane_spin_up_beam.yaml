@@ -4,7 +4,9 @@
 # (see problems/spin_up_beam.yaml), gravity is absent. With the second-order axial
 # shortening term (foreshortening: true) the centrifugal stiffening keeps the in-plane
 # deflection small; the zero-order ("linear") model softens without bound and diverges
-# once the spin rate passes the first bending frequency (~ 4.1 rad/s here).
+# once the spin rate passes the first clamped-free bending frequency,
+# omega_1 = 1.8751^2 sqrt(EI / (rho·A L^4)) = 3.80 rad/s (its stiffness omega_1^2 - Omega^2
+# turns negative).
 #
 # SI units: m, kg/m, N·m², N, rad. The paper's data: L = 10 m, rho·A = 1.2 kg/m,
 # EI = 1.4e4 N·m², EA = 2.8e7 N (hub radius 0, no tip mass).
@@ -23,7 +25,12 @@ links:
     EIy: 1.4e4               # N·m², out-of-plane (same section; not excited)
     EIz: 1.4e4               # N·m², in-plane bending (bending_y uses EIz)
     modes:
-      # In-plane bending only. Convergence check (Omega_s = 6 rad/s, foreshortening, 0-20 s,
-      # the tip deflection against 6 cantilever modes, relative to its peak of ~ ? m):
-      # PLACEHOLDER
-      bending_y: 3
+      # In-plane bending only. Convergence check of the tip deflection tip1_y over 0-20 s
+      # (problems/spin_up_beam.yaml, with foreshortening), max |w_N - w_8| / peak |w_8|:
+      #   N modes       2        3        4        5        (peak |w_8|)
+      #   Os = 4     0.20 %   0.011 %  0.009 %  0.001 %    (0.401 m)
+      #   Os = 6     0.53 %   0.027 %  0.028 %  0.003 %    (0.576 m)
+      #   Os = 10    1.77 %   0.22 %   0.13 %   0.027 %    (0.866 m)
+      # 4 modes are converged to 0.13 % of the peak or better for every spin rate studied
+      # (0.03 % at the benchmark's Os = 6 rad/s) and cost ~0.2 s per case.
+      bending_y: 4

@@ -44,6 +44,8 @@ def plot_cases(trajectories: dict, plot: dict, path: str | Path) -> Path:
                     label=name + ("" if traj.success else " (incomplete)"))
     ax.set_xlabel(plot.get("xlabel") or _axis_label(plot.get("x", "t")))
     ax.set_ylabel(plot.get("ylabel") or (_axis_label(ys[0]) if len(ys) == 1 else ""))
+    if plot.get("ylim"):
+        ax.set_ylim(*plot["ylim"])
     if plot.get("title"):
         ax.set_title(plot["title"])
     ax.grid(True, alpha=0.3)

@@ -85,3 +85,25 @@ def test_missing_robot_file_is_named(tmp_path):
     path = write_problem(tmp_path, robot="nowhere.yaml")
     with pytest.raises(ConfigError, match="nowhere.yaml"):
         load_problem(path)
+
+
+def test_an_interrupted_run_leaves_no_summary_and_no_partial_file(tmp_path, monkeypatch):
+    """Ctrl-C during the second case: the first case's CSV is complete (and says so in its
+    header), nothing is written for the second, and no summary.json claims completion."""
+    import flexoc.problems as problems
+
+    real = problems.simulate
+    calls = []
+
+    def interrupted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(problems, "simulate", interrupted)
+    path = write_problem(tmp_path)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 130
+    assert sorted(p.name for p in out.iterdir()) == ["k50.csv"]
+    assert '"success": true' in (out / "k50.csv").read_text().splitlines()[0]

@@ -15,7 +15,7 @@ A simulation problem::
     cases:
       - {name: k10, label: "k = 10 N·m/rad", set: {joints.1.stiffness: 10}}
     plots:
-      - {file: fig5.png, y: q1_motor, title: "...", ylabel: "q1 (rad)"}
+      - {file: fig5.png, y: q1_motor, title: "...", ylabel: "q1 (rad)", ylim: [-1, 1]}
     outputs: {csv: true, npz: false}
 
 Each case may also override ``torque``, ``prescribed`` and ``initial``. Inputs are those of
@@ -81,6 +81,7 @@ class PlotIn(_Input):
     title: str = ""
     xlabel: str | None = None
     ylabel: str | None = None
+    ylim: tuple[float, float] | None = None
     cases: list[str] | None = None
 
     @field_validator("file")
