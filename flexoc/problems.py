@@ -40,7 +40,7 @@ def simulate_case(problem: Problem, case, *, progress: bool = False) -> Trajecto
     s = problem.solver
     return simulate(robot, problem.t_final, torque=case.torque, prescribed=case.prescribed or None,
                     q0=q0, v0=v0, dt_out=problem.dt_out, integrator=s["integrator"], rtol=s["rtol"],
-                    atol=s["atol"], max_step=s["max_step"], progress=progress,
+                    atol=s["atol"], max_step=s["max_step"], compiled=s["compiled"], progress=progress,
                     meta={"case": case.name, "label": case.label, "problem": problem.name},
                     base_dir=problem.base_dir)
 

@@ -142,7 +142,8 @@ class _Progress:
 def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed: Mapping | None = None,
              p=None, t_eval=None, dt_out: float = 0.01, integrator: str = "idas", rtol: float = 1e-8,
              atol: float = 1e-10, max_step: float | None = None, progress: bool = False,
-             raise_on_failure: bool = False, meta: Mapping | None = None, base_dir=None) -> Trajectory:
+             raise_on_failure: bool = False, compiled: bool = False, meta: Mapping | None = None,
+             base_dir=None) -> Trajectory:
     """Simulate the robot from (q0, v0) over [0, t_final] (s).
 
     Parameters
@@ -162,6 +163,9 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     rtol, atol : integrator tolerances. max_step : largest step (s), None for no limit.
     progress : show a progress bar on stderr.
     raise_on_failure : raise :class:`SolverError` instead of returning ``success=False``.
+    compiled : generate C for the DAE and its Jacobian and compile it (system C compiler,
+        cached on disk by a hash of the graph): the first run of a new graph pays the
+        compilation (seconds), later runs integrate several times faster.
 
     Returns
     -------
@@ -213,6 +217,8 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
         M = ca.jacobian(resid[free], za)
         acc = cholesky_solve(M, -zero_a[free])
         dae = {"x": x, "p": pp, "t": t, "ode": ca.vertcat(xv, acc)}
+    if compiled:
+        dae = _compiled_dae(dae, torque)
     # outputs: full q, v, a and the torques (reactions on prescribed joints)
     tau_out = ca.SX(tau)
     for k, (j, _) in pres.items():
@@ -323,6 +329,19 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     if not success and raise_on_failure:
         raise SolverError(message)
     return traj
+
+
+def _compiled_dae(dae, torque):
+    """The DAE as a compiled casadi.Function (with its Jacobian) for the SUNDIALS plugins."""
+    from .model.codegen import compile_function
+
+    if callable(torque) and not isinstance(torque, (Trajectory, Mapping)):
+        raise ModelError("`compiled=True` cannot compile a Python callable torque; give formulas or a table")
+    empty = ca.SX(0, 1)
+    z = dae.get("z", empty)
+    fn = ca.Function("flexoc_dae", [dae["t"], dae["x"], z, dae["p"], ca.SX.sym("u", 0)],
+                     [dae["ode"], dae.get("alg", empty), empty, empty], ca.dyn_in(), ca.dyn_out())
+    return compile_function(fn, flags=("-O2", "-fPIC", "-shared"), with_jacobian=True)
 
 
 def _grid(t_final, t_eval, dt_out):

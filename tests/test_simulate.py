@@ -152,3 +152,11 @@ def test_bad_arguments_are_reported():
         simulate(robot, 1.0, torque=[0.0, 1.0])
     with pytest.raises(flexoc.ConfigError, match="unknown name 'x'"):
         simulate(robot, 1.0, torque=["sin(x)"])
+
+
+def test_compiled_dae_gives_the_same_trajectory():
+    """The C-compiled DAE (and Jacobian) runs the same arithmetic as CasADi's VM."""
+    robot = flexoc.load_robot(PAPER)
+    a = simulate(robot, 1.0, torque=[PULSE])
+    b = simulate(robot, 1.0, torque=[PULSE], compiled=True)
+    assert b.success and np.max(np.abs(a.q - b.q)) < 1e-12

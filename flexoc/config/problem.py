@@ -8,7 +8,7 @@ A simulation problem::
     set: {links.1.modes.bending_y: 4}             # robot overrides for every case
     t_final: 10.0                                 # s
     dt_out: 0.01                                  # s, output grid
-    solver: {integrator: idas, rtol: 1.0e-8, atol: 1.0e-10}
+    solver: {integrator: idas, rtol: 1.0e-8, atol: 1.0e-10, compiled: false}
     torque: {1: {expression: "sin(pi*t)", from: 0, to: 2}}   # N·m, per joint (1-based)
     prescribed: {1: "0.5*t**2"}                   # rad, actuated coordinate of joint 1
     initial: {q: {d1_1: 0.01}, v: {}}             # by coordinate name, else the robot's q0 / rest
@@ -45,6 +45,7 @@ class SolverIn(_Input):
     rtol: Positive = 1e-8
     atol: Positive = 1e-10
     max_step: Positive | None = None
+    compiled: bool = False
 
 
 class InitialIn(_Input):

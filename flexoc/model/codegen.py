@@ -25,12 +25,15 @@ def c_compiler() -> str:
 
 
 def compile_function(fn: ca.Function, directory: str | os.PathLike | None = None,
-                     flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
-    """Generate C for ``fn`` (and its derivatives on demand by CasADi), compile it into a
-    shared library and load it back as a casadi.Function with the same signature.
+                     flags: tuple[str, ...] = DEFAULT_FLAGS, *, with_jacobian: bool = False) -> ca.Function:
+    """Generate C for ``fn``, compile it into a shared library and load it back as a
+    casadi.Function with the same signature.
 
-    The library is cached by a hash of the generated source and flags in ``directory``
-    (default: a per-user cache folder), so a second call is instant.
+    With ``with_jacobian`` the library also holds ``jac_<name>``, the Jacobian of every
+    output with respect to every input, which CasADi then uses for derivatives (as the
+    SUNDIALS integrators need). The library is cached by a hash of the generated source
+    and flags in ``directory`` (default: a per-user cache folder), so a second call with
+    the same graph is instant.
     """
     directory = Path(directory) if directory else Path(tempfile.gettempdir()) / f"flexoc-cache-{os.getuid()}"
     directory.mkdir(parents=True, exist_ok=True)
@@ -38,6 +41,8 @@ def compile_function(fn: ca.Function, directory: str | os.PathLike | None = None
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         cg.add(fn)
+        if with_jacobian:
+            cg.add(fn.jacobian())
         cg.generate(tmp + os.sep)
         src = Path(tmp, f"{name}.c").read_text()
     digest = hashlib.sha1((src + " ".join(flags)).encode()).hexdigest()[:16]
