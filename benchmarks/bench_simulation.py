@@ -8,19 +8,23 @@ robot), with the tip-deflection difference between them, all in one run.
 * Compared quantity: the tip deflection of the link in its own (rotating) frame,
   ``traj.column("tip1_y")`` (m), on the 0.01-s output grid.
 * Accuracy reference: flexoc IDAS at rtol 1e-10 (atol 1e-12), cross-checked with CVODES.
+* flexoc rows: the default (CasADi SX virtual machine) and, where ``simulate`` has it,
+  ``compiled=True`` (C code of the DAE and its Jacobian; the compilation is cached on
+  disk and reported apart). Wall time = ``traj.stats["wall_time"]`` (integration); the
+  whole ``simulate()`` call is in the notes.
 * scipy: Radau on the same equations, (a) calling ``robot.functions["forward_dynamics"]``
   (CasADi SX virtual machine) once per evaluation with a finite-difference Jacobian, and
   (b) a compiled rhs(t, x) with a compiled CasADi Jacobian (``compile_function``).
-* Exudyn: a rotor (1-D rotational mass n²J_r) — torsional spring k — massless hub
-  (RigidBody2D with zero inertia, pinned) clamped by a JointGeneric (x, y, rot z) to the root of 16
+* Exudyn: a rotor (1-D rotational mass n²J_r) — torsional spring k — hub (RigidBody2D,
+  zero inertia, pinned) clamped by a JointGeneric (x, y, rotation z) to the root of 16
   ANCFCable2D elements (E·I, ρA and the full E·A of the strip); generalized-α with a
   fixed step, halved from 0.04 s until the tip deflection changes by < 1 % of its peak.
   The default Newton absoluteTolerance (1e-10) cannot be met: the round-off of the axial
   force (E·A = 1.7e7 N) stalls Newton at ~1e-7 relative, so it is set to 1e-6
   (residual norm / number of coordinates, N); the step-halving checks the result.
-  A second Exudyn row softens the axis (E·A × 0.01, tip changes by ~1e-5 m), which Exudyn
-  solves about twice as fast; both are compared with flexoc at the same accuracy (the
-  loosest IDAS tolerance whose error is at most Exudyn's change on halving its step).
+  A second Exudyn row softens the axis (E·A × 0.01; the table prints how much the tip
+  changes), a cheaper problem for Exudyn. Both are compared with flexoc at the same
+  accuracy: the loosest IDAS tolerance whose error is at most Exudyn's change on halving.
 
 Run:  python benchmarks/bench_simulation.py  [--repeats 3] [--no-scipy] [--no-exudyn]
 (Exudyn: ``pip install exudyn``; without it its rows print as n/a.)
@@ -30,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import inspect
 import io
 import math
 import sys
@@ -60,6 +65,7 @@ USED = {}                   # what the Exudyn model ended up using, for the repo
 CONVERGED = 0.01            # step halving stops when the change is below 1 % of the peak
 TARGET_REALTIME = 200.0
 TARGET_SCIPY = 10.0
+HAS_COMPILED = "compiled" in inspect.signature(simulate).parameters     # simulate(..., compiled=True)
 
 
 def torque_np(t):
@@ -131,9 +137,10 @@ def capture_integrators():
 
 
 # ----------------------------------------------------------------------------- flexoc
-def run_flexoc(robot, integrator, rtol, atol):
+def run_flexoc(robot, integrator, rtol, atol, compiled=False):
+    kw = {"compiled": True} if compiled else {}
     t0 = time.perf_counter()
-    tr = simulate(robot, T_FINAL, torque=TORQUE, dt_out=DT_OUT, rtol=rtol, atol=atol, integrator=integrator)
+    tr = simulate(robot, T_FINAL, torque=TORQUE, dt_out=DT_OUT, rtol=rtol, atol=atol, integrator=integrator, **kw)
     call = time.perf_counter() - t0
     if not tr.success:
         raise RuntimeError(tr.message)
@@ -324,8 +331,8 @@ def main(argv=None):
     cv_ref, _ = run_flexoc(robot, "cvodes", *REF_TOL)
     ref_unc = float(np.max(np.abs(cv_ref["y"] - y_ref)))
 
-    def flex_row(label, integrator, rtol, atol):
-        out, wall, times = best_of(lambda: run_flexoc(robot, integrator, rtol, atol), R)
+    def flex_row(label, integrator, rtol, atol, compiled=False):
+        out, wall, times = best_of(lambda: run_flexoc(robot, integrator, rtol, atol, compiled), R)
         s = out["stats"]
         rows.append((label, wall, s["steps"], s["residual_evals"], s["jacobian_evals"], out["y"],
                      f"simulate() call {out['call']:.3f} s"))
@@ -336,21 +343,18 @@ def main(argv=None):
     idas8, idas8_wall = flex_row("flexoc IDAS rtol 1e-8", "idas", 1e-8, 1e-10)
     flex_row("flexoc IDAS rtol 1e-6", "idas", 1e-6, 1e-8)
     flex_row("flexoc CVODES rtol 1e-8", "cvodes", 1e-8, 1e-10)
+    idas8c, idas8c_wall, compile_time = None, None, None
+    if HAS_COMPILED:
+        t0 = time.perf_counter()          # first call compiles the DAE (cached on disk by graph hash)
+        for integ in ("idas", "cvodes"):
+            simulate(robot, 0.1, torque=TORQUE, dt_out=DT_OUT, integrator=integ, compiled=True)
+        compile_time = time.perf_counter() - t0
+        idas8c, idas8c_wall = flex_row("flexoc IDAS rtol 1e-8, compiled=True", "idas", 1e-8, 1e-10, True)
+        flex_row("flexoc IDAS rtol 1e-6, compiled=True", "idas", 1e-6, 1e-8, True)
+        flex_row("flexoc CVODES rtol 1e-8, compiled=True", "cvodes", 1e-8, 1e-10, True)
 
     # where IDAS spends its time (one extra run, integrators wrapped)
-    with capture_integrators() as sink:
-        prof, _ = run_flexoc(robot, "idas", 1e-8, 1e-10)
-    prof_wall = prof["stats"]["wall_time"]
-    fn_time = {}
-    for st in sink["calls"]:
-        for k, v in st.items():
-            if k.startswith("t_wall_") and "total" not in k and isinstance(v, (int, float)):
-                fn_time[k[7:]] = fn_time.get(k[7:], 0.0) + float(v)
-    n_calls = {}
-    for st in sink["calls"]:
-        for k, v in st.items():
-            if k.startswith("n_call_") and isinstance(v, (int, float)):
-                n_calls[k[7:]] = n_calls.get(k[7:], 0) + int(v)
+    profiles = [profile_idas(robot, False)] + ([profile_idas(robot, True)] if HAS_COMPILED else [])
 
     # the same run as one integrator call (t_eval = [0, T]): the cost of simulate()'s chunked restarts
     def one_chunk():
@@ -441,15 +445,20 @@ def main(argv=None):
                      "model difference (both converged)"))
         # flexoc at the accuracy Exudyn reaches at its converged step (error vs own reference)
         target_err = min([exu_info["self_err"]] + ([red["self_err"]] if red else []))
-        for rtol in (1e-3, 5e-4, 2e-4, 1e-4, 1e-5, 1e-6, 1e-8):
-            try:
-                trial, _ = run_flexoc(robot, "idas", rtol, rtol * 1e-2)
-            except RuntimeError:
-                continue
-            if np.max(np.abs(trial["y"] - y_ref)) <= target_err:
-                out, wall = flex_row(f"flexoc IDAS rtol {rtol:g} (= Exudyn's accuracy)", "idas", rtol, rtol * 1e-2)
-                equal = (rtol, wall, float(np.max(np.abs(out["y"] - y_ref))))
-                break
+        equal = []
+        for compiled in (False, True) if HAS_COMPILED else (False,):
+            for rtol in (1e-3, 5e-4, 2e-4, 1e-4, 1e-5, 1e-6, 1e-8):
+                try:
+                    trial, _ = run_flexoc(robot, "idas", rtol, rtol * 1e-2, compiled)
+                except RuntimeError:
+                    continue
+                if np.max(np.abs(trial["y"] - y_ref)) <= target_err:
+                    tag = ", compiled=True" if compiled else ""
+                    out, wall = flex_row(f"flexoc IDAS rtol {rtol:g}{tag} (= Exudyn's accuracy)", "idas", rtol,
+                                         rtol * 1e-2, compiled)
+                    equal.append((f"IDAS rtol {rtol:g}{tag}", wall, float(np.max(np.abs(out["y"] - y_ref)))))
+                    break
+        equal = equal or None
     else:
         rows.append(("Exudyn ANCF cable", None, None, None, None, None, f"n/a ({exu_na})"))
 
@@ -475,15 +484,20 @@ def main(argv=None):
           "a different model of the same robot: see the sweep and the linearity check below.)")
 
     # ---------------------------------------------------------------- IDAS profile
-    print(f"\nIDAS rtol 1e-8, where the time goes (one wrapped run, {prof_wall:.3f} s integration):")
-    if fn_time:
-        tot = sum(fn_time.values())
-        parts = ", ".join(f"{k} {v:.3f} s ({n_calls.get(k, 0)} calls)" for k, v in sorted(fn_time.items()) if v > 0)
-        print(f"  CasADi function evaluations inside SUNDIALS: {tot:.3f} s = {100 * tot / prof_wall:.0f} % [{parts}]")
-        print(f"  integrator construction: {sink['construct']:.3f} s over {len(sink['calls'])} integrator calls; "
-              f"rest (SUNDIALS, Python, restarts): {prof_wall - tot - sink['construct']:.3f} s")
-    else:
-        print("  n/a (the integrators reported no timings)")
+    print("\nIDAS rtol 1e-8, where the time goes (one run each, integrators wrapped to read their stats):")
+    for pr in profiles:
+        name = "compiled=True" if pr["compiled"] else "default (SX VM)"
+        if not pr["fn_time"]:
+            print(f"  {name}: n/a (the integrators reported no timings)")
+            continue
+        tot = sum(pr["fn_time"].values())
+        parts = ", ".join(f"{k} {v:.3f} s ({pr['n_calls'].get(k, 0)} calls)"
+                          for k, v in sorted(pr["fn_time"].items()) if v > 0)
+        print(f"  {name}: {pr['wall']:.3f} s integration, of which CasADi function evaluations {tot:.3f} s "
+              f"({100 * tot / pr['wall']:.0f} %) [{parts}]; integrator construction {pr['construct']:.3f} s; "
+              f"rest (SUNDIALS, restarts, Python) {pr['wall'] - tot - pr['construct']:.3f} s; "
+              f"whole simulate() call {pr['call']:.3f} s")
+    fn_time, prof_wall = profiles[0]["fn_time"], profiles[0]["wall"]
     print(f"  one integrator call instead of the chunks (t_eval = [0, {T_FINAL:g}]): {chunk1['steps']} steps, "
           f"{chunk1['residual_evals']} residuals, {chunk1_wall:.3f} s (chunked: {idas8['stats']['steps']} steps, "
           f"{idas8_wall:.3f} s) — each chunk restarts IDAS at order 1")
@@ -492,8 +506,10 @@ def main(argv=None):
     if fn_time and math.isfinite(c_us) and c_us > 0:
         tot = sum(fn_time.values())
         est = prof_wall - tot * (1 - c_us / vm_us)
+        meas = (f"measured with compiled=True: {idas8c_wall:.3f} s; first compilation of the DAE "
+                f"{compile_time:.1f} s (0 if cached)") if HAS_COMPILED else "simulate() has no option for that"
         print(f"  → with the residual compiled, IDAS would take ≈ {est:.3f} s ({T_FINAL / est:.0f}× real time); "
-              "simulate() has no option for that")
+              + meas)
 
     # ---------------------------------------------------------------- Exudyn study
     if exu_info is not None:
@@ -524,26 +540,32 @@ def main(argv=None):
 
     # ---------------------------------------------------------------- targets
     print("\nTargets (measured in this run):")
-    speed = T_FINAL / idas8_wall
-    print(f"  [{'met' if speed >= TARGET_REALTIME else 'NOT met'}] ≥ {TARGET_REALTIME:g}× faster than real time: "
-          f"IDAS rtol 1e-8 runs {speed:.1f}× real time ({idas8_wall:.3f} s for {T_FINAL:g} s)")
-    if scipy_best is not None:
-        ratio = scipy_best / idas8_wall
-        extra = f"; vs the per-call route {scipy_naive_wall / idas8_wall:.1f}×" if scipy_naive_wall else ""
+    variants = [("IDAS rtol 1e-8", idas8_wall)]
+    if idas8c_wall is not None:
+        variants.append(("IDAS rtol 1e-8, compiled=True", idas8c_wall))
+    for name, w in variants:
+        speed = T_FINAL / w
+        print(f"  [{'met' if speed >= TARGET_REALTIME else 'NOT met'}] ≥ {TARGET_REALTIME:g}× faster than real time: "
+              f"{name} runs {speed:.1f}× real time ({w:.3f} s for {T_FINAL:g} s of integration)")
+    for name, w in variants:
+        if scipy_best is None:
+            print("  [n/a] ≥ 10× faster than scipy: scipy rows skipped")
+            break
+        ratio = scipy_best / w
+        extra = f"; vs the per-call route {scipy_naive_wall / w:.1f}×" if scipy_naive_wall else ""
         print(f"  [{'met' if ratio >= TARGET_SCIPY else 'NOT met'}] ≥ {TARGET_SCIPY:g}× faster than scipy: "
-              f"{ratio:.1f}× faster than the fastest scipy Radau variant ({scipy_best:.2f} s){extra}")
-    else:
-        print("  [n/a] ≥ 10× faster than scipy: scipy rows skipped")
+              f"{name} is {ratio:.1f}× faster than the fastest scipy Radau variant ({scipy_best:.2f} s){extra}")
     if exu_info is not None and equal is not None:
         hc = exu_info["converged"]["h"]
         peers = [(f"Exudyn h = {hc:g} s, full E·A", exu_info["wall"], exu_info["self_err"])]
         if exu_info.get("reduced"):
             rd = exu_info["reduced"]
             peers.append((f"Exudyn h = {hc:g} s, E·A × {EA_REDUCED:g}", rd["wall"], rd["self_err"]))
-        for name, ew, err in peers:
-            print(f"  [{'met' if equal[1] < ew else 'NOT met'}] faster than Exudyn at equal accuracy: flexoc IDAS "
-                  f"rtol {equal[0]:g} {equal[1]:.3f} s (error {equal[2]:.1e} m) vs {name} {ew:.3f} s (step error "
-                  f"{err:.1e} m): flexoc {ew / equal[1]:.2f}× as fast")
+        for fname, fw, ferr in equal:
+            for name, ew, err in peers:
+                print(f"  [{'met' if fw < ew else 'NOT met'}] faster than Exudyn at equal accuracy: flexoc {fname} "
+                      f"{fw:.3f} s (error {ferr:.1e} m) vs {name} {ew:.3f} s (step error {err:.1e} m): "
+                      f"flexoc {ew / fw:.2f}× as fast")
         print(f"      (at its default rtol 1e-8, error {np.max(np.abs(idas8['y'] - y_ref)):.1e} m, flexoc takes "
               f"{idas8_wall:.3f} s)")
     elif exu_info is not None:
@@ -551,6 +573,23 @@ def main(argv=None):
     else:
         print(f"  [n/a] faster than Exudyn at equal accuracy: {exu_na}")
     print(f"\ntotal benchmark time: {time.perf_counter() - T_start:.1f} s")
+
+
+def profile_idas(robot, compiled):
+    """One IDAS rtol 1e-8 run with its integrators wrapped: time in CasADi evaluations."""
+    with capture_integrators() as sink:
+        out, wall = run_flexoc(robot, "idas", 1e-8, 1e-10, compiled)
+    fn_time, n_calls = {}, {}
+    for st in sink["calls"]:
+        for k, v in st.items():
+            if not isinstance(v, (int, float)):
+                continue
+            if k.startswith("t_wall_") and "total" not in k:
+                fn_time[k[7:]] = fn_time.get(k[7:], 0.0) + float(v)
+            elif k.startswith("n_call_"):
+                n_calls[k[7:]] = n_calls.get(k[7:], 0) + int(v)
+    return {"compiled": compiled, "wall": wall, "call": out["call"], "fn_time": fn_time, "n_calls": n_calls,
+            "construct": sink["construct"]}
 
 
 def _timed(fn):

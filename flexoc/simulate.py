@@ -11,6 +11,7 @@ unknowns; its equation yields the torque that produces the motion.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -218,7 +219,11 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
         acc = cholesky_solve(M, -zero_a[free])
         dae = {"x": x, "p": pp, "t": t, "ode": ca.vertcat(xv, acc)}
     if compiled:
-        dae = _compiled_dae(dae, torque)
+        key = json.dumps([integrator, free, torque, prescribed], sort_keys=True, default=_identity)
+        cache = robot.__dict__.setdefault("_compiled_dae", {})
+        if key not in cache:
+            cache[key] = _compiled_dae(dae, torque)
+        dae = cache[key]
     # outputs: full q, v, a and the torques (reactions on prescribed joints)
     tau_out = ca.SX(tau)
     for k, (j, _) in pres.items():
@@ -260,7 +265,8 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
 
     # integrate in chunks (one integrator per distinct relative output grid, cached): they
     # drive the progress bar, date a failure to within a chunk and keep the partial result
-    n_chunks = min(50, max(1, len(grid) - 1))
+    # (each restart begins again at order 1: 50 chunks for a smooth bar, else 10)
+    n_chunks = min(50 if progress else 10, max(1, len(grid) - 1))
     bounds = np.unique(np.linspace(0, len(grid) - 1, n_chunks + 1).round().astype(int))
     cache = {}
     xs, ts = [x0], [grid[0]]
@@ -329,6 +335,11 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     if not success and raise_on_failure:
         raise SolverError(message)
     return traj
+
+
+def _identity(obj):
+    """JSON stand-in for a value that has no JSON form (a Trajectory, a callable)."""
+    return f"<{type(obj).__name__} {id(obj)}>"
 
 
 def _compiled_dae(dae, torque):
