@@ -56,3 +56,109 @@ def plot_cases(trajectories: dict, plot: dict, path: str | Path) -> Path:
     fig.savefig(buf, format=fmt, dpi=120)
     plt.close(fig)
     return write_atomically(path, buf.getvalue())
+
+
+def _save(fig, path):
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
+    plt.close(fig)
+    return write_atomically(path, buf.getvalue())
+
+
+def _torques(traj, title, path):
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for i in range(traj.tau.shape[1]):
+        ax.plot(traj.t, traj.tau[:, i], label=f"τ{i + 1}")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("joint torque (N·m)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def stick_figure(robot, traj, times, path, title=""):
+    """The arm's configurations (x–y projection of the link frames) at the given times."""
+    import casadi as ca
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    q = ca.SX.sym("q", robot.nq)
+    frames = robot.functions["frames"](q=q)
+    pts = ca.Function("pts", [q], [ca.horzcat(ca.DM.zeros(3, 1), *[frames[n][:3, 3] for n in robot.frame_names[1:]])])
+    fig, ax = plt.subplots(figsize=(6, 6), constrained_layout=True)
+    ee = traj.end_effector
+    ax.plot(ee[:, 0], ee[:, 1], "k--", lw=0.8, label="end-effector path")
+    for t in times:
+        k = int(np.argmin(np.abs(traj.t - t)))
+        P = np.array(pts(traj.q[k]))
+        ax.plot(P[0], P[1], "-o", ms=3, label=f"t = {traj.t[k]:.1f} s")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def inverse_figures(problem, robot, solutions, applied, out) -> list:
+    """Figures of an inverse-dynamics problem, after the paper's figs. 12–15."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    out = Path(out)
+    paths = []
+    if "rigid" in solutions:
+        paths.append(_torques(solutions["rigid"], "Joint torques, rigid joints (paper fig. 12)",
+                              out / "fig12_rigid_joint_torques.png"))
+    first = solutions.get("rigid") or solutions.get("flexible")
+    times = problem.snapshots or np.linspace(0, problem.t_final, 6)
+    paths.append(stick_figure(first.robot, first, times, out / "fig13_configurations.png",
+                              "Configurations of the arm (paper fig. 13)"))
+    if "flexible" in solutions:
+        paths.append(_torques(solutions["flexible"], "Joint torques, flexible joints (paper fig. 15)",
+                              out / "fig15_flexible_joint_torques.png"))
+        fl = solutions["flexible"]
+        fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+        for j in range(1, robot.nu + 1):
+            if robot.spec.joints[j - 1].flexible:
+                ax.plot(fl.t, fl.joint_deflection(j), label=f"q{j}_motor − q{j}_link")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("motor − link angle (rad)")
+        ax.set_title("Spring deflection needed by the flexible-joint feedforward")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        paths.append(_save(fig, out / "motor_link_difference.png"))
+    if applied:
+        import casadi as ca
+
+        t = ca.SX.sym("t")
+        ref = ca.Function("ref", [t], [problem.task.reference(t)])
+        tt = np.linspace(0, problem.t_final, 400)
+        R = np.array(ref.map(len(tt))(tt)).T
+        fig, ax = plt.subplots(figsize=(6, 6), constrained_layout=True)
+        ax.plot(R[:, 0], R[:, 1], "k--", lw=1.5, label="prescribed path")
+        for name, traj in applied.items():
+            ee = traj.end_effector
+            ax.plot(ee[:, 0], ee[:, 1], label=name)
+        span = max(np.ptp(R[:, 0]), np.ptp(R[:, 1]), 1.0)
+        ax.set_xlim(R[:, 0].min() - 0.5 * span, R[:, 0].max() + 0.5 * span)
+        ax.set_ylim(R[:, 1].min() - 0.5 * span, R[:, 1].max() + 0.5 * span)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title("End-effector path of the flexible-joint arm (paper fig. 14)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+        paths.append(_save(fig, out / "fig14_end_effector_paths.png"))
+    return paths

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config.problem import Problem, load_problem
+from .config.problem import InverseProblemSpec, Problem, load_problem
 from .model.robot import Robot
 from .simulate import simulate
 from .trajectory import Trajectory, write_atomically
@@ -69,9 +69,11 @@ def run_problem(source, *, out_dir=None, overrides=None, progress: bool = True, 
 
     Returns the summary dict. ``out_dir`` defaults to ``out/<problem name>``.
     """
-    problem = source if isinstance(source, Problem) else load_problem(source, overrides=overrides)
+    problem = source if isinstance(source, (Problem, InverseProblemSpec)) else load_problem(source, overrides=overrides)
     out = Path(out_dir) if out_dir else Path("out") / problem.name
     out.mkdir(parents=True, exist_ok=True)
+    if isinstance(problem, InverseProblemSpec):
+        return run_inverse_problem(problem, out, progress=progress, log=log)
     _check_plot_series(problem)
     trajectories, summary = {}, {"problem": problem.name, "source": problem.source, "cases": {}, "files": []}
     for case in problem.cases:
@@ -136,3 +138,57 @@ def _check_plot_series(problem: Problem) -> None:
                 except KeyError:
                     raise ConfigError(f"invalid problem file {problem.source}: plots.{k}.y: no series {y!r} for "
                                       f"case {case.name!r}; series are {', '.join(names)}") from None
+
+
+def run_inverse_problem(problem, out: Path, *, progress: bool = True, log=print) -> dict:
+    """Solve an inverse-dynamics problem (rigid- and/or flexible-joint torques for the
+    task), apply the torques to the robot (open loop or with PID), write CSVs, figures and
+    a summary.json."""
+    from .inverse import inverse_dynamics, path_error, state_for
+
+    robot = Robot(problem.robot_spec)
+    s = problem.solver
+    solutions, applied = {}, {}
+    summary = {"problem": problem.name, "source": problem.source, "solutions": {}, "applied": {}, "files": []}
+    for joints in problem.joints:
+        traj = inverse_dynamics(robot, problem.task, extra=problem.extra, joints=joints, t_final=problem.t_final,
+                                dt_out=problem.dt_out, rtol=s["rtol"], atol=s["atol"],
+                                stabilization=s["stabilization"], q_guess=problem.q_guess or None,
+                                progress=progress, meta={"case": f"{joints}_joints"})
+        solutions[joints] = traj
+        name = f"inverse_{joints}_joints" + ("" if traj.success else ".incomplete")
+        summary["files"].append(os.fspath(traj.to_csv(out / f"{name}.csv")))
+        summary["solutions"][joints] = {
+            "success": traj.success, "message": traj.message, "stats": traj.stats,
+            "relative_degree": traj.meta["relative_degree"],
+            "max_abs_torque_Nm": [float(x) for x in np.max(np.abs(traj.tau), axis=0)],
+            "max_constraint_residual": float(np.max(traj.column("constraint_residual"))),
+        }
+        log(f"  inverse, {joints} joints: {'ok' if traj.success else 'FAILED'} ({traj.stats['wall_time']:.2f} s), "
+            f"peak |tau| = {np.round(summary['solutions'][joints]['max_abs_torque_Nm'], 1).tolist()} N·m, "
+            f"constraint residual <= {summary['solutions'][joints]['max_constraint_residual']:.2e}")
+    for case in problem.apply:
+        ref = solutions[case["torques"]]
+        q0, v0 = state_for(robot, ref, 0)
+        fb = dict(case["feedback"], reference=ref) if case.get("feedback") else None
+        traj = simulate(robot, problem.t_final, torque=ref, q0=q0, v0=v0, dt_out=problem.dt_out,
+                        rtol=s["rtol"], atol=s["atol"], feedback=fb, progress=progress,
+                        meta={"case": case["name"]})
+        applied[case["name"]] = traj
+        err = path_error(traj, problem.task)
+        suffix = "" if traj.success else ".incomplete"
+        summary["files"].append(os.fspath(traj.to_csv(out / f"{case['name']}{suffix}.csv")))
+        summary["applied"][case["name"]] = {"torques": case["torques"], "feedback": case.get("feedback"),
+                                            "success": traj.success, "message": traj.message,
+                                            "path_error_max_m": err["max"], "path_error_rms_m": err["rms"]}
+        log(f"  {case['name']}: path error max {err['max']:.3g} m, rms {err['rms']:.3g} m")
+    from .plotting import inverse_figures
+
+    for path in inverse_figures(problem, robot, solutions, applied, out):
+        summary["files"].append(os.fspath(path))
+        log(f"  figure {path}")
+    summary["success"] = all(v["success"] for v in summary["solutions"].values()) and \
+        all(v["success"] for v in summary["applied"].values())
+    write_atomically(out / "summary.json", json.dumps(summary, indent=2, default=_jsonable))
+    log(f"  summary {out / 'summary.json'}")
+    return summary

@@ -41,8 +41,11 @@ def _torque_exprs(robot, torque, t, base_dir):
             raise ModelError(f"`torque` trajectory has {torque.tau.shape[1]} torques; the robot has {nu}")
         tt = torque.t
         out = []
+        # cubic B-spline through the samples: linear interpolation of a smooth feedforward
+        # errs by dt²/8 |τ''|, enough to show as path error on a long undamped arm
+        method = "bspline" if len(tt) >= 4 else "linear"
         for i in range(nu):
-            interp = ca.interpolant(f"tau_{i + 1}", "linear", [tt.tolist()], torque.tau[:, i].tolist())
+            interp = ca.interpolant(f"tau_{i + 1}", method, [tt.tolist()], torque.tau[:, i].tolist())
             out.append(interp(ca.fmin(ca.fmax(t, tt[0]), tt[-1])))
         return out
     if isinstance(torque, Mapping):
@@ -143,7 +146,8 @@ class _Progress:
 def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed: Mapping | None = None,
              p=None, t_eval=None, dt_out: float = 0.01, integrator: str = "idas", rtol: float = 1e-8,
              atol: float = 1e-10, max_step: float | None = None, progress: bool = False,
-             raise_on_failure: bool = False, compiled: bool = False, meta: Mapping | None = None,
+             raise_on_failure: bool = False, compiled: bool = False, feedback: Mapping | None = None,
+             meta: Mapping | None = None,
              base_dir=None) -> Trajectory:
     """Simulate the robot from (q0, v0) over [0, t_final] (s).
 
@@ -164,6 +168,11 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     rtol, atol : integrator tolerances. max_step : largest step (s), None for no limit.
     progress : show a progress bar on stderr.
     raise_on_failure : raise :class:`SolverError` instead of returning ``success=False``.
+    feedback : closed loop around a reference: ``{"reference": Trajectory, "kp": ..., "kd": ...,
+        "ki": ..., "angles": "motor" | "link"}`` adds kp e + kd ė + ki ∫e to the torques, with
+        e = (reference angle − angle) of each joint's motor or link side (gains N·m/rad,
+        N·m·s/rad, N·m/(rad·s); scalars or one per joint). The feedforward is ``torque``
+        (typically the reference's own torques).
     compiled : generate C for the DAE and its Jacobian and compile it (system C compiler,
         cached on disk by a hash of the graph): the first run of a new graph pays the
         compilation (seconds), later runs integrate several times faster.
@@ -207,19 +216,23 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
         v[k] = ca.jacobian(th, t)
         a[k] = ca.jacobian(v[k], t)
     tau = ca.vertcat(*taus)
+    xi, integral_ode = ca.SX.sym("xi", 0), ca.SX(0, 1)
+    if feedback is not None:
+        fb, xi, integral_ode = _feedback_terms(robot, feedback, q, v, tt)
+        tau = tau + fb
     S = ca.DM(robot.input_matrix())
     resid = robot.functions["inverse_dynamics"](q, v, a, ps) - S @ tau
-    x = ca.vertcat(xq, xv)
+    x = ca.vertcat(xq, xv, xi)
     pp = ca.vertcat(ps, toff)
     if integrator == "idas":
-        dae = {"x": x, "z": za, "p": pp, "t": t, "ode": ca.vertcat(xv, za), "alg": resid[free]}
+        dae = {"x": x, "z": za, "p": pp, "t": t, "ode": ca.vertcat(xv, za, integral_ode), "alg": resid[free]}
     else:
         zero_a = ca.substitute(resid, za, ca.DM.zeros(len(free)))
         M = ca.jacobian(resid[free], za)
         acc = cholesky_solve(M, -zero_a[free])
-        dae = {"x": x, "p": pp, "t": t, "ode": ca.vertcat(xv, acc)}
+        dae = {"x": x, "p": pp, "t": t, "ode": ca.vertcat(xv, acc, integral_ode)}
     if compiled:
-        key = json.dumps([integrator, free, torque, prescribed], sort_keys=True, default=_identity)
+        key = json.dumps([integrator, free, torque, prescribed, feedback], sort_keys=True, default=_identity)
         cache = robot.__dict__.setdefault("_compiled_dae", {})
         if key not in cache:
             cache[key] = _compiled_dae(dae, torque)
@@ -238,7 +251,7 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     th0, thd0 = (np.array(z).ravel() for z in init_fun(0.0, np.r_[p, grid[0]]))
     for n, k in enumerate(pres):
         q_init[k], v_init[k] = th0[n], thd0[n]
-    x0 = np.r_[q_init[free], v_init[free]]
+    x0 = np.r_[q_init[free], v_init[free], np.zeros(xi.numel())]
     z_fun = ca.Function("z0", [x, za, t, pp], [ca.jacobian(resid[free], za), ca.substitute(resid[free], za, 0 * za)])
 
     def consistent_z(xk, tk):
@@ -249,19 +262,53 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
         return np.linalg.solve(Mz, -r0.ravel())
 
 
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000}
+    T, Xa, stats, success, status, message = integrate_dae(
+        dae, x0, consistent_z, grid, p, integrator=integrator, rtol=rtol, atol=atol, max_step=max_step,
+        progress=progress, desc=meta.get("case", "simulate") if meta else "simulate", skip=not free)
+
+    # accelerations at the outputs, solved exactly from the states (IDAS's interpolated z
+    # is not under its error test)
+    Za = np.zeros((len(free), len(T)))
+    if free:
+        Mz, r0 = (np.array(o) for o in z_fun.map(len(T))(Xa, np.zeros((len(free), len(T))), np.zeros(len(T)),
+                                                          np.vstack([np.tile(p[:, None], (1, len(T))), T[None, :]])))
+        Mz = Mz.reshape(len(free), len(T), len(free)).transpose(1, 0, 2)
+        Za = np.linalg.solve(Mz, -r0.T[:, :, None])[:, :, 0].T
+    post_m = post.map(len(T))
+    PP = np.tile(np.r_[p, 0.0], (len(T), 1)).T
+    PP[-1, :] = T
+    Q, V, A, TAU = (np.array(o).T for o in post_m(np.zeros(len(T)), Xa, Za, PP))
+    info = {"robot": robot.name, "p": p, **(meta or {})}
+    traj = Trajectory(T, Q, V, A, TAU, robot.coordinates, robot=robot, success=success, status=status,
+                      message=message, stats=stats, meta=info)
+    if not success and raise_on_failure:
+        raise SolverError(message)
+    return traj
+
+
+def integrate_dae(dae, x0, consistent_z, grid, p, *, integrator="idas", rtol=1e-8, atol=1e-10,
+                  max_step=None, progress=False, desc="simulate", skip=False, max_num_steps=1_000_000):
+    """Integrate a semi-explicit DAE (CasADi dict or Function; parameters ``[p, t0]``, time
+    measured from the chunk start) over ``grid`` in chunks, restarting IDAS from the exact
+    algebraic values ``consistent_z(x, t)``.
+
+    Returns (t, X, stats, success, status, message), X of shape (nx, K); on failure the
+    arrays stop at the last chunk reached and the message says where and what to try.
+    """
+    nz = len(consistent_z(x0, grid[0])) if integrator == "idas" else 0
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": int(max_num_steps)}
     if max_step:
         opts["max_step_size"] = float(max_step)
     if integrator == "idas":
         # IDACalcIC also sets the derivative of x consistently (CasADi does not take it from
         # the ODE otherwise); z0 passed in is exactly consistent, so it converges at once.
-        # The accelerations z are fixed by the state (index 1): keep them out of the error
-        # test, which otherwise chases the stiff modes' accelerations with tiny steps.
-        opts["calc_ic"] = True
-        opts["suppress_algebraic"] = True
+        # The algebraic unknowns are fixed by the state (index 1): keep them out of the
+        # error test, which otherwise chases the stiff modes' accelerations with tiny steps
         # ... and give them a loose absolute tolerance: IDACalcIC weighs its residual with
         # these, and at 1e-10 the round-off of large accelerations alone fails its test
-        opts["abstolv"] = [atol] * (2 * len(free)) + [ALGEBRAIC_ATOL] * len(free)
+        opts["calc_ic"] = True
+        opts["suppress_algebraic"] = True
+        opts["abstolv"] = [atol] * len(x0) + [ALGEBRAIC_ATOL] * nz
 
     # integrate in chunks (one integrator per distinct relative output grid, cached): they
     # drive the progress bar, date a failure to within a chunk and keep the partial result
@@ -271,11 +318,11 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     cache = {}
     xs, ts = [x0], [grid[0]]
     stats = {"steps": 0, "residual_evals": 0, "jacobian_evals": 0, "error_test_failures": 0}
-    bar = _Progress(grid[-1] - grid[0], progress, desc=meta.get("case", "simulate") if meta else "simulate")
+    bar = _Progress(grid[-1] - grid[0], progress, desc=desc)
     wall = time.perf_counter()
     success, status, message = True, 0, None
     xk = x0
-    if not free:        # every coordinate prescribed: nothing to integrate
+    if skip:        # nothing to integrate (every coordinate prescribed)
         xs, ts, bounds = [x0] * len(grid), list(grid), bounds[:1]
     try:
         for b0, b1 in zip(bounds[:-1], bounds[1:]):
@@ -286,7 +333,7 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
             args = {"x0": xk, "p": np.r_[p, grid[b0]]}
             if integrator == "idas":
                 # IDAS returns z interpolated (and outside its error test): restart from
-                # the exact accelerations, so that IDACalcIC has nothing left to correct
+                # the exact values, so that IDACalcIC has nothing left to correct
                 args["z0"] = consistent_z(xk, grid[b0])
             try:
                 res = F(**args)
@@ -314,27 +361,46 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     bar.close()
     stats["wall_time"] = time.perf_counter() - wall
     stats["integrator"] = integrator
+    return np.array(ts), np.array(xs).T.reshape(len(x0), len(ts)), stats, success, status, message
 
-    T = np.array(ts)
-    Xa = np.array(xs).T
-    # accelerations at the outputs, solved exactly from the states (IDAS's interpolated z
-    # is not under its error test)
-    Za = np.zeros((len(free), len(T)))
-    if free:
-        Mz, r0 = (np.array(o) for o in z_fun.map(len(T))(Xa, np.zeros((len(free), len(T))), np.zeros(len(T)),
-                                                          np.vstack([np.tile(p[:, None], (1, len(T))), T[None, :]])))
-        Mz = Mz.reshape(len(free), len(T), len(free)).transpose(1, 0, 2)
-        Za = np.linalg.solve(Mz, -r0.T[:, :, None])[:, :, 0].T
-    post_m = post.map(len(T))
-    PP = np.tile(np.r_[p, 0.0], (len(T), 1)).T
-    PP[-1, :] = T
-    Q, V, A, TAU = (np.array(o).T for o in post_m(np.zeros(len(T)), Xa, Za, PP))
-    info = {"robot": robot.name, "p": p, **(meta or {})}
-    traj = Trajectory(T, Q, V, A, TAU, robot.coordinates, robot=robot, success=success, status=status,
-                      message=message, stats=stats, meta=info)
-    if not success and raise_on_failure:
-        raise SolverError(message)
-    return traj
+
+def _feedback_terms(robot, feedback, q, v, t):
+    """PID torque terms (nu) and the integral states with their ODE."""
+    allowed = {"reference", "kp", "kd", "ki", "angles"}
+    unknown = set(feedback) - allowed
+    if unknown:
+        raise ModelError(f"`feedback`: unknown key(s) {sorted(unknown)}; expected {sorted(allowed)}")
+    ref = feedback.get("reference")
+    if not isinstance(ref, Trajectory):
+        raise ModelError("`feedback` needs 'reference': a Trajectory (e.g. from flexoc.inverse.inverse_dynamics)")
+    on = feedback.get("angles", "motor")
+    if on not in ("motor", "link"):
+        raise ModelError(f"`feedback.angles` must be 'motor' or 'link', got {on!r}")
+    nu = robot.nu
+
+    def gains(key):
+        g = np.broadcast_to(np.asarray(feedback.get(key, 0.0), dtype=float), (nu,))
+        if np.any(g < 0) or not np.all(np.isfinite(g)):
+            raise ModelError(f"`feedback.{key}` must be finite and >= 0, got {g.tolist()}")
+        return g
+
+    kp, kd, ki = gains("kp"), gains("kd"), gains("ki")
+    idx = robot.motor_indices if on == "motor" else robot.link_indices
+    tt = ref.t
+    method = "bspline" if len(tt) >= 4 else "linear"
+    tc = ca.fmin(ca.fmax(t, tt[0]), tt[-1])
+    e, ed = [], []
+    for i in range(nu):
+        name = f"q{i + 1}_{on}"
+        qr = ca.interpolant(f"qref{i}", method, [tt.tolist()], ref.column(name).tolist())(tc)
+        vr = ca.interpolant(f"vref{i}", method, [tt.tolist()], ref.column("v_" + name).tolist())(tc)
+        e.append(qr - q[idx[i]])
+        ed.append(vr - v[idx[i]])
+    e, ed = ca.vertcat(*e), ca.vertcat(*ed)
+    use_i = bool(np.any(ki > 0))
+    xi = ca.SX.sym("xi", nu if use_i else 0)
+    fb = ca.DM(kp) * e + ca.DM(kd) * ed + (ca.DM(ki) * xi if use_i else 0)
+    return fb, xi, (e if use_i else ca.SX(0, 1))
 
 
 def _identity(obj):

@@ -55,7 +55,7 @@ class Trajectory:
     """
 
     def __init__(self, t, q, v, a, tau, coordinates, *, robot=None, success=True, status=0, message=None,
-                 stats=None, meta=None, derived=None):
+                 stats=None, meta=None, derived=None, extra=None):
         self.t = np.asarray(t, dtype=float).ravel()
         self.coordinates = list(coordinates)
         K, nq = len(self.t), len(self.coordinates)
@@ -71,6 +71,8 @@ class Trajectory:
         self.stats = dict(stats or {})
         self.meta = dict(meta or {})
         self._derived = dict(derived or {})
+        #: further named series (K,) stored with the trajectory, e.g. a constraint residual
+        self.extra = {k: np.asarray(v, dtype=float).ravel() for k, v in (extra or {}).items()}
 
     def __repr__(self):
         return (f"Trajectory(success={self.success}, t=[{self.t[0] if len(self.t) else 0:g} .. "
@@ -143,12 +145,12 @@ class Trajectory:
         """Names accepted by :meth:`column`, in CSV order."""
         names = ["t"] + self.coordinates + [f"v_{c}" for c in self.coordinates]
         names += [f"tau_{i}" for i in range(1, self.tau.shape[1] + 1)]
-        return names + list(self._derived_columns())
+        return names + list(self._derived_columns()) + [n for n in self.extra if n not in names]
 
     def _derived_columns(self):
         cols = {}
         if self.robot is None:
-            return self._derived.get("columns", {})
+            return {}
         nj = len(self.robot.spec.joints)
         for j in range(1, nj + 1):
             cols[f"joint{j}_deflection"] = lambda j=j: self.joint_deflection(j)
@@ -179,6 +181,8 @@ class Trajectory:
             pass
         if name.startswith("tau_") and name[4:].isdigit() and 1 <= int(name[4:]) <= self.tau.shape[1]:
             return self.tau[:, int(name[4:]) - 1]
+        if name in self.extra:
+            return self.extra[name]
         derived = self._derived_columns()
         if name in derived:
             value = derived[name]
@@ -210,7 +214,7 @@ class Trajectory:
         """Write the arrays and metadata as a NumPy .npz archive, atomically."""
         buf = io.BytesIO()
         np.savez(buf, t=self.t, q=self.q, v=self.v, a=self.a, tau=self.tau,
-                 meta=np.array(json.dumps(self._header_meta())))
+                 meta=np.array(json.dumps(self._header_meta())), **{f"extra_{k}": v for k, v in self.extra.items()})
         return write_atomically(path, buf.getvalue())
 
     @classmethod
@@ -233,15 +237,16 @@ class Trajectory:
         v = np.column_stack([col[f"v_{c}"] for c in coords]) if coords else np.zeros((K, 0))
         tau = np.column_stack([col[f"tau_{i}"] for i in range(1, nu + 1)]) if nu else np.zeros((K, 0))
         known = {"t", *coords, *(f"v_{c}" for c in coords), *(f"tau_{i}" for i in range(1, nu + 1))}
-        derived = {"columns": {n: col[n] for n in names if n not in known}}
+        extra = {n: col[n] for n in names if n not in known}
         success, status, message = meta.pop("success"), meta.pop("status"), meta.pop("message")
         return cls(col["t"], q, v, np.full_like(q, np.nan), tau, coords, success=success, status=status,
-                   message=message, meta=meta, derived=derived)
+                   message=message, meta=meta, extra=extra)
 
     @classmethod
     def from_npz(cls, path) -> Trajectory:
         with np.load(path) as z:
             meta = json.loads(str(z["meta"]))
             coords = meta.pop("coordinates")
+            extra = {k[len("extra_"):]: z[k] for k in z.files if k.startswith("extra_")}
             return cls(z["t"], z["q"], z["v"], z["a"], z["tau"], coords, success=meta.pop("success"),
-                       status=meta.pop("status"), message=meta.pop("message"), meta=meta)
+                       status=meta.pop("status"), message=meta.pop("message"), meta=meta, extra=extra)

@@ -34,7 +34,7 @@ import casadi as ca
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from flexoc.config._messages import format_validation_error, issue
-from flexoc.config.robot import Positive, RobotSpec, _Input, _plain, _read_yaml, load_robot_spec
+from flexoc.config.robot import NonNegative, Positive, RobotSpec, _Input, _plain, _read_yaml, load_robot_spec
 from flexoc.errors import ConfigError
 
 
@@ -133,6 +133,80 @@ class ProblemFileIn(_Input):
         return self
 
 
+class InverseSolverIn(_Input):
+    """Tolerances and drift stabilisation of the inverse solve (IDAS)."""
+
+    rtol: Positive = 1e-10
+    atol: Positive = 1e-12
+    stabilization: Positive = 5.0
+
+
+class FeedbackIn(_Input):
+    """PID around a reference: gains (N·m/rad, N·m·s/rad, N·m/(rad·s)) on motor or link angles."""
+
+    kp: NonNegative | list[NonNegative] = 0.0
+    kd: NonNegative | list[NonNegative] = 0.0
+    ki: NonNegative | list[NonNegative] = 0.0
+    angles: Literal["motor", "link"] = "motor"     # (not 'on': YAML reads on/off as booleans)
+
+
+class ApplyIn(_Input):
+    """Simulate the problem's robot driven by one inverse solution's torques."""
+
+    name: str
+    torques: Literal["rigid", "flexible"]
+    feedback: FeedbackIn | None = None
+    label: str | None = None
+
+
+class InverseProblemFileIn(_Input):
+    """An inverse-dynamics problem file (see flexoc.problems.run_inverse_problem)."""
+
+    kind: Literal["inverse"]
+    name: str
+    description: str = ""
+    robot: str
+    set: dict[str, Any] = Field(default_factory=dict)
+    t_final: Positive
+    dt_out: Positive = 0.01
+    task: dict[str, Any]
+    extra: list[dict[str, Any]] = Field(default_factory=list)
+    q_guess: dict[str, float] = Field(default_factory=dict)
+    joints: list[Literal["rigid", "flexible"]] = Field(default_factory=lambda: ["rigid", "flexible"])
+    solver: InverseSolverIn = InverseSolverIn()
+    apply: list[ApplyIn] = Field(default_factory=list)
+    snapshots: list[float] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> InverseProblemFileIn:
+        for a in self.apply:
+            if a.torques not in self.joints:
+                raise ValueError(f"apply {a.name!r} uses the {a.torques}-joint torques, but joints lists "
+                                 f"only {', '.join(self.joints)}")
+        return self
+
+
+@dataclass(frozen=True)
+class InverseProblemSpec:
+    """A validated inverse-dynamics problem: robot, task, options and what to apply."""
+
+    name: str
+    kind: str
+    description: str
+    source: str
+    base_dir: Path
+    robot_spec: RobotSpec
+    task: Any
+    extra: tuple
+    t_final: float
+    dt_out: float
+    q_guess: dict
+    joints: tuple
+    solver: dict
+    apply: tuple
+    snapshots: tuple
+
+
 @dataclass(frozen=True)
 class Case:
     """A resolved case: its robot and everything needed to simulate it."""
@@ -169,7 +243,8 @@ def _merged(base: dict | None, extra: dict | None) -> dict:
     return out
 
 
-def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | None = None) -> Problem:
+def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | None = None
+                 ) -> Problem | InverseProblemSpec:
     """Read and validate a problem file; every robot of every case is validated too.
 
     ``overrides`` set dotted keys of the problem (``t_final``, ``solver.rtol``, ...);
@@ -189,6 +264,8 @@ def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | No
             robot_over[key] = value
         else:
             _set(data, key.split("."), value, file)
+    if data.get("kind") == "inverse":
+        return _inverse_problem(data, file, base, robot_over)
     try:
         prob = ProblemFileIn.model_validate(data)
     except ValidationError as exc:
@@ -213,6 +290,25 @@ def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | No
     return Problem(prob.name, prob.kind, prob.description, file, base, prob.t_final, prob.dt_out,
                    prob.solver.model_dump(), tuple(cases), tuple(p.model_dump() for p in prob.plots),
                    prob.outputs.model_dump())
+
+
+def _inverse_problem(data, file, base, robot_over) -> InverseProblemSpec:
+    from flexoc.tasks import task_from_dict
+
+    try:
+        prob = InverseProblemFileIn.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, file, kind="problem")) from None
+    robot_path = Path(prob.robot) if Path(prob.robot).is_absolute() else base / prob.robot
+    spec = load_robot_spec(robot_path, overrides={**prob.set, **robot_over} or None)
+    try:
+        task = task_from_dict(prob.task, "task", base)
+        extra = tuple(task_from_dict(e, f"extra.{k}", base) for k, e in enumerate(prob.extra, start=1))
+    except ConfigError as exc:
+        raise ConfigError(f"invalid problem file {file}: {exc}") from None
+    return InverseProblemSpec(prob.name, prob.kind, prob.description, file, base, spec, task, extra, prob.t_final,
+                              prob.dt_out, dict(prob.q_guess), tuple(prob.joints), prob.solver.model_dump(),
+                              tuple(a.model_dump() for a in prob.apply), tuple(prob.snapshots))
 
 
 def _check_inputs(case: Case, file: str, base: Path, k: int) -> None:
