@@ -65,7 +65,8 @@ def test_replaying_the_torques_on_the_flexible_arm(arm, solutions):
 
 
 def test_the_number_of_constraints_must_match_the_torques(arm):
-    with pytest.raises(flexoc.ModelError, match=r"2 constraint\(s\) for 3 released torque\(s\): 1 missing.*Orientation"):
+    missing = r"2 constraint\(s\) for 3 released torque\(s\): 1 missing.*Orientation"
+    with pytest.raises(flexoc.ModelError, match=missing):
         inverse_dynamics(arm, CIRCLE, t_final=1.0)
     with pytest.raises(flexoc.ModelError, match="1 too many"):
         inverse_dynamics(arm, CIRCLE, extra=[HEADING, JointLaw(joint=1, value=0.0)], t_final=1.0)
