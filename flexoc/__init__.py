@@ -4,10 +4,16 @@ The data flow is one way: YAML (or dict) → validated spec (:mod:`flexoc.config
 CasADi model (:mod:`flexoc.model`) → numerical tools → results, files and figures.
 """
 
+from . import tasks
+from .config.problem import load_problem
 from .errors import ConfigError, FlexocError, ModelError, SolverError
+from .inverse import inverse_dynamics
 from .model.robot import Robot
 from .robot_io import load_robot
+from .simulate import simulate
+from .trajectory import Trajectory
 
 __version__ = "0.1.0"
 
-__all__ = ["ConfigError", "FlexocError", "ModelError", "Robot", "SolverError", "load_robot", "__version__"]
+__all__ = ["ConfigError", "FlexocError", "ModelError", "Robot", "SolverError", "Trajectory", "inverse_dynamics",
+           "load_problem", "load_robot", "simulate", "tasks", "__version__"]

@@ -96,3 +96,29 @@ def test_tip_tracking_of_a_flexible_link_is_refused_as_non_minimum_phase():
     # the joint angle itself leaves the link's clamped modes as (marginally stable) zero dynamics
     tr = inverse_dynamics(robot, JointLaw(joint=1, value="0.2*(1 - cos(t))"), t_final=2.0, dt_out=0.05)
     assert tr.success and np.max(tr.column("constraint_residual")) < 1e-8
+
+
+def test_pid_feedback_around_the_flexible_solution(arm, solutions):
+    ref = solutions["flexible"]
+    q0, v0 = state_for(arm, ref, 0)
+    q0[0] += 1e-3                                   # start slightly off: the loop corrects it
+    fb = {"reference": ref, "kp": 1e4, "kd": 1e3, "ki": 1e2, "angles": "motor"}
+    tr = simulate(arm, 20.0, torque=ref, q0=q0, v0=v0, dt_out=0.02, feedback=fb)
+    assert tr.success and path_error(tr, CIRCLE)["max"] < 1e-3
+    motor_error = np.abs(tr.column("q1_motor") - ref.column("q1_motor"))
+    assert motor_error[-1] < 0.1 * motor_error[0]    # the loop pulls the motor back
+    with pytest.raises(flexoc.ModelError, match="unknown key"):
+        simulate(arm, 1.0, torque=ref, feedback={"reference": ref, "gain": 1.0})
+
+
+def test_inverse_problem_file_runs_from_the_cli(tmp_path):
+    import json
+
+    from flexoc.cli import main
+
+    assert main(["run", "problems/paper_three_link_circle.yaml", "--out", str(tmp_path), "--quiet",
+                 "--set", "t_final=4.0"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["applied"]["flexible_torques_open_loop"]["path_error_max_m"] < 1e-6
+    assert {"fig12_rigid_joint_torques.png", "fig13_configurations.png", "fig14_end_effector_paths.png",
+            "fig15_flexible_joint_torques.png"} <= {p.name for p in tmp_path.iterdir()}
