@@ -31,6 +31,11 @@ def _plane(plane: str):
     return PLANES[plane]
 
 
+def _check_axis(axis, what):
+    if axis not in ("x", "y", "z"):
+        raise ConfigError(f"{what} axis: found {axis!r}; expected 'x', 'y' or 'z'")
+
+
 def _end_effector(robot, q):
     return robot.functions["end_effector"](q)
 
@@ -191,8 +196,7 @@ class Orientation(Task):
     value: object = 0.0
 
     def __post_init__(self):
-        if self.axis not in ("x", "y", "z"):
-            raise ConfigError(f"orientation axis: found {self.axis!r}; expected 'x', 'y' or 'z'")
+        _check_axis(self.axis, "orientation")
 
     @property
     def n(self):
@@ -244,8 +248,7 @@ class Coordinate(Task):
     value: object = 0.0
 
     def __post_init__(self):
-        if self.axis not in ("x", "y", "z"):
-            raise ConfigError(f"coordinate axis: found {self.axis!r}; expected 'x', 'y' or 'z'")
+        _check_axis(self.axis, "coordinate")
 
     @property
     def n(self):

@@ -98,16 +98,22 @@ class OutputsIn(_Input):
     npz: bool = False
 
 
-class ProblemFileIn(_Input):
-    """A simulation problem file (see the module docstring)."""
+class _ProblemBase(_Input):
+    """Keys every problem file has: its name, its robot (path relative to the file, with
+    overrides), its time span and output grid (s)."""
 
-    kind: Literal["simulate"]
     name: str
     description: str = ""
     robot: str
     set: dict[str, Any] = Field(default_factory=dict)
     t_final: Positive
     dt_out: Positive = 0.01
+
+
+class ProblemFileIn(_ProblemBase):
+    """A simulation problem file (see the module docstring)."""
+
+    kind: Literal["simulate"]
     solver: SolverIn = SolverIn()
     torque: Any = None
     prescribed: dict[int, Any] | None = None
@@ -159,16 +165,10 @@ class ApplyIn(_Input):
     label: str | None = None
 
 
-class InverseProblemFileIn(_Input):
+class InverseProblemFileIn(_ProblemBase):
     """An inverse-dynamics problem file (see flexoc.problems.run_inverse_problem)."""
 
     kind: Literal["inverse"]
-    name: str
-    description: str = ""
-    robot: str
-    set: dict[str, Any] = Field(default_factory=dict)
-    t_final: Positive
-    dt_out: Positive = 0.01
     task: dict[str, Any]
     extra: list[dict[str, Any]] = Field(default_factory=list)
     q_guess: dict[str, float] = Field(default_factory=dict)
