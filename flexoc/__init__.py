@@ -9,11 +9,12 @@ from .config.problem import load_problem
 from .errors import ConfigError, FlexocError, ModelError, SolverError
 from .inverse import inverse_dynamics
 from .model.robot import Robot
+from .ocp import OCP, solve_ocp
 from .robot_io import load_robot
 from .simulate import simulate
 from .trajectory import Trajectory
 
 __version__ = "0.1.0"
 
-__all__ = ["ConfigError", "FlexocError", "ModelError", "Robot", "SolverError", "Trajectory", "inverse_dynamics",
-           "load_problem", "load_robot", "simulate", "tasks", "__version__"]
+__all__ = ["OCP", "ConfigError", "FlexocError", "ModelError", "Robot", "SolverError", "Trajectory",
+           "inverse_dynamics", "load_problem", "load_robot", "simulate", "solve_ocp", "tasks", "__version__"]

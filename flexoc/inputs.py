@@ -11,7 +11,7 @@ An input is one of
 * ``{"piecewise": [{"until": t1, "value": v1}, ..., {"value": v_last}]}`` — v1 for t ≤ t1,
   then the next piece, the last one (no ``until``) for all later t; values are inputs;
 * ``{"table": path, "column": name, "time": "t"}`` — linear interpolation in a CSV file
-  (held constant beyond its ends);
+  (held constant beyond its ends); ``{"times": [...], "values": [...]}`` the same inline;
 * a Python callable ``f(t) -> float`` (API only), wrapped as a CasADi callback.
 
 :func:`time_function` returns an SX expression of the SX symbol it is given, so the
@@ -195,6 +195,13 @@ def time_function(spec, t, *, where: str = "input", base_dir: Path | None = None
             return out
         if "table" in keys:
             return _table(spec, t, where, base_dir)
+        if keys == {"times", "values"}:
+            tt = np.asarray(spec["times"], dtype=float)
+            yy = np.asarray(spec["values"], dtype=float)
+            if tt.ndim != 1 or tt.shape != yy.shape or len(tt) < 2 or np.any(np.diff(tt) <= 0):
+                raise ConfigError(f"{where}: times must increase strictly and match values, at least 2 samples")
+            interp = ca.interpolant("samples", "linear", [tt.tolist()], yy.tolist())
+            return interp(ca.fmin(ca.fmax(t, tt[0]), tt[-1]))
     raise ConfigError(f"{where}: found {spec!r}; expected a number, a formula of t (e.g. 'sin(pi*t)'), "
                       "{expression, from, to}, {piecewise: [...]} or {table: file.csv, column: name}")
 

@@ -162,3 +162,47 @@ def inverse_figures(problem, robot, solutions, applied, out) -> list:
         ax.legend(fontsize=7)
         paths.append(_save(fig, out / "fig14_end_effector_paths.png"))
     return paths
+
+
+def ocp_figures(robot, traj, rigid_traj, runs, problem, out) -> list:
+    """Torques, link angles, tip deflections and joint deflections of an optimal-control
+    solution beside the rigid model's answer applied to the flexible robot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    paths = []
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for i in range(traj.tau.shape[1]):
+        ax.plot(traj.t, traj.tau[:, i], label=f"optimal τ{i + 1}")
+        if rigid_traj is not None:
+            ax.plot(rigid_traj.t, rigid_traj.tau[:, i], "--", label=f"rigid-model τ{i + 1}")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("torque (N·m)")
+    ax.set_title(f"{problem.name}: torques")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    paths.append(_save(fig, out / "torques.png"))
+    series = []
+    for j, link in enumerate(robot.spec.links, start=1):
+        if not link.rigid:
+            series.append((f"tip{j}_y", f"tip deflection of link {j} (m)", f"tip{j}_deflection.png"))
+    for j, joint in enumerate(robot.spec.joints, start=1):
+        series.append((f"q{j}_link", f"link angle q{j}_link (rad)", f"link{j}_angle.png"))
+        if joint.flexible:
+            series.append((f"joint{j}_deflection", f"q{j}_motor − q{j}_link (rad)", f"joint{j}_deflection.png"))
+    T = traj.t[-1]
+    for col, label, fname in series:
+        fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+        for name, run in runs.items():
+            ax.plot(run.t, run.column(col), label=f"{name} (simulated)")
+        ax.plot(traj.t, traj.column(col), "k:", label="optimiser")
+        ax.axvline(T, color="grey", lw=0.8)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        paths.append(_save(fig, out / fname))
+    return paths

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config.problem import InverseProblemSpec, Problem, load_problem
+from .config.problem import InverseProblemSpec, OCPProblemSpec, Problem, load_problem
 from .model.robot import Robot
 from .simulate import simulate
 from .trajectory import Trajectory, write_atomically
@@ -69,11 +69,14 @@ def run_problem(source, *, out_dir=None, overrides=None, progress: bool = True, 
 
     Returns the summary dict. ``out_dir`` defaults to ``out/<problem name>``.
     """
-    problem = source if isinstance(source, (Problem, InverseProblemSpec)) else load_problem(source, overrides=overrides)
+    kinds = (Problem, InverseProblemSpec, OCPProblemSpec)
+    problem = source if isinstance(source, kinds) else load_problem(source, overrides=overrides)
     out = Path(out_dir) if out_dir else Path("out") / problem.name
     out.mkdir(parents=True, exist_ok=True)
     if isinstance(problem, InverseProblemSpec):
         return run_inverse_problem(problem, out, progress=progress, log=log)
+    if isinstance(problem, OCPProblemSpec):
+        return run_ocp_problem(problem, out, progress=progress, log=log)
     _check_plot_series(problem)
     trajectories, summary = {}, {"problem": problem.name, "source": problem.source, "cases": {}, "files": []}
     for case in problem.cases:
@@ -192,3 +195,112 @@ def run_inverse_problem(problem, out: Path, *, progress: bool = True, log=print)
     write_atomically(out / "summary.json", json.dumps(summary, indent=2, default=_jsonable))
     log(f"  summary {out / 'summary.json'}")
     return summary
+
+
+def rigid_model(robot: Robot) -> Robot:
+    """The robot's rigid model: rigid joints (rotor inertia kept) and links without modes
+    (a flexible link with no modes is the rigid rod of the same mass distribution)."""
+    from .inverse import rigid_joint_robot
+
+    rigid = rigid_joint_robot(robot)
+    values = {}
+    for i, link in enumerate(robot.spec.links, start=1):
+        if not link.rigid:
+            values.update({f"links.{i}.modes.{fam}": 0 for fam in ("bending_y", "bending_z", "torsion", "axial")})
+    return Robot(rigid.spec.with_values(values)) if values else rigid
+
+
+def _piecewise_linear(traj, until=None):
+    """Torque inputs reproducing a trajectory's piecewise-linear torques; with ``until``
+    (s) beyond its end, the torque that holds its final configuration at rest after it
+    (the motors stop pushing once the move is over)."""
+    times, values = traj.t.tolist(), traj.tau.T.tolist()
+    if until is not None and until > traj.t[-1]:
+        robot = traj.robot
+        q_end = traj.q[-1]
+        hold = robot.inverse_dynamics(q_end, np.zeros(robot.nq), np.zeros(robot.nq))[robot.motor_indices]
+        t_end = float(traj.t[-1])
+        times += [t_end * (1 + 1e-9), float(until)]
+        values = [v + [float(h), float(h)] for v, h in zip(values, hold)]
+    return [{"times": times, "values": v} for v in values]
+
+
+def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> dict:
+    """Solve an optimal-control problem, verify it by re-simulation, compare it with the
+    rigid model's answer applied to the flexible robot, and write files and figures."""
+    from .inverse import inverse_dynamics
+    from .ocp import OCP, solve_ocp
+
+    robot = Robot(problem.robot_spec)
+    opts = dict(problem.options)
+    summary = {"problem": problem.name, "source": problem.source, "files": []}
+    guess = rigid_traj = None
+    if problem.guess == "rigid" or problem.compare_rigid:
+        rig = rigid_model(robot)
+        r_opts = {k: v for k, v in opts.items() if k not in ("initial", "final", "state_bounds")}
+        r_opts["initial"] = {_rigid_name(rig, k): v for k, v in opts["initial"].items() if _rigid_name(rig, k)}
+        r_opts["final"] = {_rigid_name(rig, k): v for k, v in opts["final"].items() if _rigid_name(rig, k)}
+        rigid_traj, rstats = solve_ocp(OCP(rig, tracking=list(problem.tracking), path=list(problem.path), **r_opts))
+        log(f"  rigid model: {rstats.return_status}, {rstats.iterations} iterations, {rstats.wall_time:.2f} s")
+        summary["rigid_model"] = {"success": rstats.success, "iterations": rstats.iterations,
+                                  "wall_time": rstats.wall_time, "cost": rstats.cost, "horizon": rstats.horizon}
+        if problem.guess == "rigid":
+            guess = rigid_traj
+    if problem.guess == "inverse":
+        guess = inverse_dynamics(robot, problem.guess_task, extra=list(problem.guess_extra), t_final=opts["horizon"],
+                                 dt_out=opts["horizon"] / opts["intervals"])
+    traj, stats = solve_ocp(OCP(robot, tracking=list(problem.tracking), path=list(problem.path), **opts), guess=guess)
+    suffix = "" if traj.success else ".incomplete"
+    summary["files"].append(os.fspath(traj.to_csv(out / f"ocp_solution{suffix}.csv")))
+    summary["ocp"] = {k: getattr(stats, k) for k in ("success", "return_status", "iterations", "wall_time", "cost",
+                                                     "constraint_violation", "horizon", "resimulation_error_rad",
+                                                     "resimulation_error_m", "verified", "message")}
+    log(f"  ocp: {stats.message} ({stats.wall_time:.2f} s, T = {stats.horizon:.4g} s)")
+    runs = {}
+    if stats.success or stats.verified:
+        T = stats.horizon
+        span = T + problem.settle
+        dt = T / opts["intervals"]
+        span = round(span / dt) * dt
+        for name, src in (("optimal torques", traj), ("rigid-model torques", rigid_traj)):
+            if src is None:
+                continue
+            q0, v0 = traj.q[0], traj.v[0]
+            runs[name] = simulate(robot, span, torque=_piecewise_linear(src, until=span), q0=q0, v0=v0, dt_out=dt,
+                                  rtol=1e-10, atol=1e-12, progress=progress)
+            after = runs[name].t >= T - 1e-12
+            res = {"success": runs[name].success}
+            for j, link in enumerate(robot.spec.links, start=1):
+                if not link.rigid:
+                    res[f"residual_tip{j}_amplitude_m"] = float(np.max(np.abs(runs[name].tip_deflection(j)[after])))
+            for j, joint in enumerate(robot.spec.joints, start=1):
+                if joint.flexible:
+                    res[f"residual_joint{j}_deflection_rad"] = float(np.max(np.abs(
+                        runs[name].joint_deflection(j)[after])))
+            e = runs[name].energy
+            res["energy_at_T_J"] = float(e["kinetic"][after][0] + e["elastic"][after][0])
+            summary[name.replace(" ", "_").replace("-", "_")] = res
+            fname = "resimulated_optimal.csv" if name == "optimal torques" else "rigid_torques_on_flexible.csv"
+            summary["files"].append(os.fspath(runs[name].to_csv(out / fname)))
+            log(f"  {name} on the robot: " + ", ".join(f"{k} {v:.3g}" for k, v in res.items() if k != "success"))
+    from .plotting import ocp_figures
+
+    for path in ocp_figures(robot, traj, rigid_traj, runs, problem, out):
+        summary["files"].append(os.fspath(path))
+        log(f"  figure {path}")
+    summary["success"] = bool(stats.verified)
+    write_atomically(out / "summary.json", json.dumps(summary, indent=2, default=_jsonable))
+    log(f"  summary {out / 'summary.json'}")
+    return summary
+
+
+def _rigid_name(rig, name):
+    """Map a flexible-robot state name (q1_link, v_q1_motor) to the rigid model's (q1, v_q1)."""
+    pre = "v_" if name.startswith("v_") else ""
+    base = name[len(pre):]
+    if base in rig.coordinates:
+        return name
+    for suffix in ("_link", "_motor"):
+        if base.endswith(suffix) and base[: -len(suffix)] in rig.coordinates:
+            return pre + base[: -len(suffix)] if suffix == "_link" else None
+    return None

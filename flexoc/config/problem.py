@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import casadi as ca
+import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from flexoc.config._messages import format_validation_error, issue
@@ -186,6 +187,87 @@ class InverseProblemFileIn(_ProblemBase):
         return self
 
 
+class OCPCostIn(_Input):
+    """Cost weights: effort ∫|τ|² dt, time T, residual vibration energy at T, and tracking
+    terms weight ∫|y − ρ|² dt of tasks."""
+
+    effort: NonNegative = 0.0
+    time: NonNegative = 0.0
+    vibration: NonNegative = 0.0
+    tracking: list[dict[str, Any]] = Field(default_factory=list)
+
+
+class OCPProblemFileIn(_Input):
+    """An optimal-control problem file (see flexoc.ocp.OCP for the meaning of each key)."""
+
+    kind: Literal["ocp"]
+    name: str
+    description: str = ""
+    robot: str
+    set: dict[str, Any] = Field(default_factory=dict)
+    horizon: Positive
+    free_time: bool = False
+    time_bounds: tuple[Positive, Positive] = (1e-3, 1e3)
+    intervals: int = Field(100, ge=1, le=5000)
+    degree: int = Field(3, ge=1, le=9)
+    scheme: Literal["radau", "legendre"] = "radau"
+    method: Literal["collocation", "multiple_shooting"] = "collocation"
+    initial: dict[str, float] = Field(default_factory=dict)
+    final: dict[str, float] = Field(default_factory=dict)
+    rest_to_rest: bool = False
+    torque_bounds: tuple[float | list[float], float | list[float]] | None = None
+    torque_rate_bounds: tuple[float | list[float], float | list[float]] | None = None
+    state_bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
+    cost: OCPCostIn = OCPCostIn()
+    path: list[dict[str, Any]] = Field(default_factory=list)
+    guess: Literal["none", "rigid", "inverse"] = "none"
+    guess_task: dict[str, Any] | None = None
+    guess_extra: list[dict[str, Any]] = Field(default_factory=list)
+    compare_rigid: bool = False
+    settle: NonNegative = 0.0
+    solver_options: dict[str, Any] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> OCPProblemFileIn:
+        lo, hi = self.time_bounds
+        if lo > hi:
+            raise ValueError(f"time_bounds: lower {lo} above upper {hi}")
+        if self.free_time and not lo <= self.horizon <= hi:
+            raise ValueError(f"horizon {self.horizon} s is outside time_bounds {list(self.time_bounds)}")
+        for name, (a, b) in self.state_bounds.items():
+            if a > b:
+                raise ValueError(f"state_bounds.{name}: lower {a} above upper {b}")
+        if self.torque_bounds is not None and np.any(np.asarray(self.torque_bounds[0], float)
+                                                     > np.asarray(self.torque_bounds[1], float)):
+            raise ValueError(f"torque_bounds: lower {self.torque_bounds[0]} above upper {self.torque_bounds[1]}")
+        c = self.cost
+        if not (c.effort or c.time or c.vibration or c.tracking):
+            raise ValueError("cost: the problem has no cost; set effort, time, vibration or tracking")
+        if self.guess == "inverse" and self.guess_task is None:
+            raise ValueError("guess: inverse needs guess_task (and guess_extra) describing the path to invert")
+        return self
+
+
+@dataclass(frozen=True)
+class OCPProblemSpec:
+    """A validated optimal-control problem file."""
+
+    name: str
+    kind: str
+    description: str
+    source: str
+    base_dir: Path
+    robot_spec: RobotSpec
+    options: dict
+    tracking: tuple
+    path: tuple
+    guess: str
+    guess_task: Any
+    guess_extra: tuple
+    compare_rigid: bool
+    settle: float
+
+
 @dataclass(frozen=True)
 class InverseProblemSpec:
     """A validated inverse-dynamics problem: robot, task, options and what to apply."""
@@ -266,6 +348,8 @@ def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | No
             _set(data, key.split("."), value, file)
     if data.get("kind") == "inverse":
         return _inverse_problem(data, file, base, robot_over)
+    if data.get("kind") == "ocp":
+        return _ocp_problem(data, file, base, robot_over)
     try:
         prob = ProblemFileIn.model_validate(data)
     except ValidationError as exc:
@@ -309,6 +393,31 @@ def _inverse_problem(data, file, base, robot_over) -> InverseProblemSpec:
     return InverseProblemSpec(prob.name, prob.kind, prob.description, file, base, spec, task, extra, prob.t_final,
                               prob.dt_out, dict(prob.q_guess), tuple(prob.joints), prob.solver.model_dump(),
                               tuple(a.model_dump() for a in prob.apply), tuple(prob.snapshots))
+
+
+def _ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
+    from flexoc.tasks import task_from_dict
+
+    try:
+        prob = OCPProblemFileIn.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, file, kind="problem")) from None
+    robot_path = Path(prob.robot) if Path(prob.robot).is_absolute() else base / prob.robot
+    spec = load_robot_spec(robot_path, overrides={**prob.set, **robot_over} or None)
+    try:
+        tracking = tuple((task_from_dict(t["task"], f"cost.tracking.{k}.task", base), float(t.get("weight", 1.0)))
+                         for k, t in enumerate(prob.cost.tracking, start=1))
+        path = tuple(task_from_dict(t, f"path.{k}", base) for k, t in enumerate(prob.path, start=1))
+        gtask = task_from_dict(prob.guess_task, "guess_task", base) if prob.guess_task else None
+        gextra = tuple(task_from_dict(t, f"guess_extra.{k}", base) for k, t in enumerate(prob.guess_extra, 1))
+    except (ConfigError, KeyError, TypeError) as exc:
+        raise ConfigError(f"invalid problem file {file}: {exc}") from None
+    opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme", "method",
+                                    "initial", "final", "rest_to_rest", "torque_bounds", "torque_rate_bounds",
+                                    "state_bounds", "solver_options"})
+    opts.update(effort=prob.cost.effort, time_weight=prob.cost.time, vibration=prob.cost.vibration)
+    return OCPProblemSpec(prob.name, prob.kind, prob.description, file, base, spec, opts, tracking, path,
+                          prob.guess, gtask, gextra, prob.compare_rigid, prob.settle)
 
 
 def _check_inputs(case: Case, file: str, base: Path, k: int) -> None:

@@ -1,0 +1,385 @@
+"""Optimal control of flexible robots: direct collocation (or multiple shooting) + IPOPT.
+
+The causal DAE inverse cannot give a vibration-free move of a flexible arm, nor track the
+tip of a flexible link (non-minimum phase); an optimal control problem over the whole
+horizon can. The dynamics enter in their implicit form M(q) q̈ + h(q, q̇) = S τ at every
+collocation point (no inverse of M anywhere); the torque is piecewise linear between the
+N + 1 grid nodes, so that re-simulating it with IDAS reproduces exactly the input the
+optimiser saw, and every solution is re-simulated to prove it is dynamically feasible.
+
+Units: s, rad, m, N·m; costs are in the units of their integrands times s.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .errors import ModelError
+from .model.robot import Robot
+from .trajectory import Trajectory
+
+
+@dataclass
+class OCP:
+    """An optimal control problem for a robot (all fields SI).
+
+    Attributes
+    ----------
+    horizon : final time T (s); with ``free_time`` the initial guess, bounded by ``time_bounds``.
+    intervals, degree, scheme : N grid intervals, collocation degree d, "radau" | "legendre".
+    method : "collocation" | "multiple_shooting" (IDAS on each interval, exact sensitivities).
+    initial : {coordinate or "v_"+coordinate: value}; unnamed states start at the robot's
+        q0 and at rest.
+    final : {coordinate or "v_"+coordinate: value} at t = T.
+    rest_to_rest : at T all velocities, modal coordinates and joint deflections q_i1 − q_i2
+        vanish (on top of ``final``). (The torque at T need not hold the robot: after T a
+        simulation should apply the holding torque, see flexoc.problems.hold_after.)
+    torque_bounds : (lo, hi) N·m, scalars or one per joint; ``torque_rate_bounds`` N·m/s.
+    state_bounds : {coordinate or "v_"+coordinate: (lo, hi)} on the grid and collocation points.
+    effort, time_weight, vibration : weights of ∫|τ|² dt, T and the residual vibration energy
+        (kinetic + elastic energy at T).
+    tracking : list of (Task, weight): weight ∫|y(q) − ρ(t)|² dt.
+    path : list of Tasks imposed as equalities y(q) = ρ(t) at every collocation point.
+    """
+
+    robot: Robot
+    horizon: float
+    intervals: int = 100
+    degree: int = 3
+    scheme: str = "radau"
+    method: str = "collocation"
+    free_time: bool = False
+    time_bounds: tuple = (1e-3, 1e3)
+    initial: dict = field(default_factory=dict)
+    final: dict = field(default_factory=dict)
+    rest_to_rest: bool = False
+    torque_bounds: tuple | None = None
+    torque_rate_bounds: tuple | None = None
+    state_bounds: dict = field(default_factory=dict)
+    effort: float = 0.0
+    time_weight: float = 0.0
+    vibration: float = 0.0
+    tracking: list = field(default_factory=list)
+    path: list = field(default_factory=list)
+    solver_options: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.scheme not in ("radau", "legendre"):
+            raise ModelError(f"`scheme` must be 'radau' or 'legendre', got {self.scheme!r}")
+        if self.method not in ("collocation", "multiple_shooting"):
+            raise ModelError(f"`method` must be 'collocation' or 'multiple_shooting', got {self.method!r}")
+        if not (isinstance(self.intervals, int) and self.intervals >= 1):
+            raise ModelError(f"`intervals` must be a positive integer, got {self.intervals!r}")
+        if not 1 <= self.degree <= 9:
+            raise ModelError(f"`degree` must be between 1 and 9, got {self.degree!r}")
+        if not self.horizon > 0:
+            raise ModelError(f"`horizon` must be > 0 s, got {self.horizon!r}")
+        lo, hi = self.time_bounds
+        if self.free_time and not (0 < lo <= self.horizon <= hi):
+            raise ModelError(f"free final time: need 0 < time_bounds[0] <= horizon <= time_bounds[1], got "
+                             f"{self.time_bounds} and horizon {self.horizon}")
+        if not (self.effort or self.time_weight or self.vibration or self.tracking):
+            raise ModelError("the problem has no cost: set effort, time_weight, vibration or tracking")
+
+
+@dataclass
+class OCPStats:
+    """What IPOPT did and how the re-simulation compared."""
+
+    success: bool
+    return_status: str
+    iterations: int
+    wall_time: float
+    cost: float
+    constraint_violation: float
+    horizon: float
+    resimulation_error_rad: float = float("nan")
+    resimulation_error_m: float = float("nan")
+    verified: bool = False
+    message: str = ""
+
+
+def _collocation(d, scheme):
+    tau = np.r_[0.0, ca.collocation_points(d, scheme)]
+    C = np.zeros((d + 1, d + 1))
+    D = np.zeros(d + 1)
+    B = np.zeros(d + 1)
+    for j in range(d + 1):
+        p = np.poly1d([1.0])
+        for r in range(d + 1):
+            if r != j:
+                p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+        D[j] = p(1.0)
+        dp = np.polyder(p)
+        for r in range(d + 1):
+            C[j, r] = dp(tau[r])
+        B[j] = np.polyint(p)(1.0)
+    return tau, C, D, B
+
+
+def _bounds(spec, n, what):
+    lo, hi = spec
+    lo = np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy()
+    hi = np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy()
+    if np.any(lo > hi):
+        raise ModelError(f"`{what}`: lower bound above upper bound: {lo.tolist()} > {hi.tolist()}")
+    return lo, hi
+
+
+def _state_index(robot, name, what):
+    nq = robot.nq
+    if name.startswith("v_") and name[2:] in robot.coordinates:
+        return nq + robot.coordinates.index(name[2:])
+    if name in robot.coordinates:
+        return robot.coordinates.index(name)
+    raise ModelError(f"`{what}`: unknown state {name!r}; states are the coordinates "
+                     f"({', '.join(robot.coordinates)}) and their velocities v_<coordinate>")
+
+
+def _state(robot, values, base, what):
+    x = base.copy()
+    for name, val in values.items():
+        x[_state_index(robot, name, what)] = float(val)
+    return x
+
+
+def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: float = 1e-4,
+              verbose: bool = False) -> tuple[Trajectory, OCPStats]:
+    """Transcribe and solve the problem; re-simulate the optimal torques with IDAS.
+
+    Parameters
+    ----------
+    guess : an initial guess: a Trajectory (from an inverse solve, a simulation or a
+        previous solution — warm start); otherwise states are interpolated linearly from
+        the initial to the final state and torques start at zero.
+    verify_tol : the largest difference of the joint angles (rad) and of the end effector (m)
+        between the optimiser's trajectory and its IDAS re-simulation for the solution to
+        count as verified.
+
+    Returns
+    -------
+    (Trajectory on the grid nodes, with ``success`` true only if IPOPT converged and the
+    re-simulation agrees; OCPStats). A failed solve returns the last iterate with the reason.
+    """
+    pb = problem
+    robot = pb.robot
+    nq, nu, N, d = robot.nq, robot.nu, pb.intervals, pb.degree
+    nx = 2 * nq
+    tau_c, C, D, B = _collocation(d, pb.scheme)
+    S = ca.DM(robot.input_matrix())
+    ID = robot.functions["inverse_dynamics"]
+
+    x_start = _state(robot, pb.initial, np.r_[robot.q0(), np.zeros(nq)], "initial")
+    fixed_end = {}
+    if pb.rest_to_rest:
+        for k in range(nq, nx):
+            fixed_end[k] = 0.0
+        for i in range(1, nu + 1):
+            for k in robot.modal_indices(i):
+                fixed_end[k] = 0.0
+    for name, val in pb.final.items():
+        fixed_end[_state_index(robot, name, "final")] = float(val)
+    deflection_end = [i for i in range(nu) if pb.rest_to_rest and robot.spec.joints[i].flexible]
+
+    # ---------------------------------------------------------------- one interval
+    Xk = ca.SX.sym("Xk", nx)
+    Xc = ca.SX.sym("Xc", nx, d)
+    U0, U1 = ca.SX.sym("U0", nu), ca.SX.sym("U1", nu)
+    h = ca.SX.sym("h")
+    t0 = ca.SX.sym("t0")
+    Xall = ca.horzcat(Xk, Xc)
+    defects, cost = [], 0
+    path_res = []
+    for j in range(1, d + 1):
+        xdot = sum(C[r, j] * Xall[:, r] for r in range(d + 1)) / h
+        xj = Xc[:, j - 1]
+        q, v = xj[:nq], xj[nq:]
+        uj = U0 + tau_c[j] * (U1 - U0)
+        tj = t0 + tau_c[j] * h
+        defects.append(xdot[:nq] - v)
+        defects.append(ID(q, v, xdot[nq:], robot.p0) - S @ uj)
+        w = B[j] * h
+        if pb.effort:
+            cost += pb.effort * w * ca.sumsqr(uj)
+        for task, weight in pb.tracking:
+            cost += weight * w * ca.sumsqr(task.output(robot, q) - task.reference(tj))
+        for task in pb.path:
+            path_res.append(task.output(robot, q) - task.reference(tj))
+    x_end = sum(D[r] * Xall[:, r] for r in range(d + 1))
+    interval = ca.Function("interval", [Xk, Xc, U0, U1, h, t0],
+                           [ca.vertcat(*defects), x_end, cost, ca.vertcat(*path_res) if path_res else ca.SX(0, 1)])
+
+    # ---------------------------------------------------------------- the NLP (MX, mapped)
+    X = ca.MX.sym("X", nx, N + 1)
+    XC = ca.MX.sym("XC", nx, N * d)
+    U = ca.MX.sym("U", nu, N + 1)
+    T = ca.MX.sym("T") if pb.free_time else ca.MX(pb.horizon)
+    hk = T / N
+    tk = ca.DM(np.arange(N)).T * hk
+    # interval k uses the columns k·d … k·d + d − 1 of XC
+    defect, xend, costs, pres = interval.map(N)(X[:, :N], XC, U[:, :N], U[:, 1:], ca.repmat(hk, 1, N), tk)
+    g = [ca.vec(defect), ca.vec(xend - X[:, 1:])]
+    glo = [np.zeros(defect.numel()), np.zeros(nx * N)]
+    ghi = [np.zeros(defect.numel()), np.zeros(nx * N)]
+    if pres.numel():
+        g.append(ca.vec(pres))
+        glo.append(np.zeros(pres.numel()))
+        ghi.append(np.zeros(pres.numel()))
+    # end conditions
+    if fixed_end:
+        idx = sorted(fixed_end)
+        g.append(X[idx, N])
+        vals = np.array([fixed_end[k] for k in idx])
+        glo.append(vals)
+        ghi.append(vals)
+    for i in deflection_end:
+        g.append(X[robot.motor_indices[i], N] - X[robot.link_indices[i], N])
+        glo.append(np.zeros(1))
+        ghi.append(np.zeros(1))
+    if pb.torque_rate_bounds is not None:
+        lo, hi = _bounds(pb.torque_rate_bounds, nu, "torque_rate_bounds")
+        rate = (U[:, 1:] - U[:, :N]) / hk
+        g.append(ca.vec(rate))
+        glo.append(np.tile(lo, N))
+        ghi.append(np.tile(hi, N))
+    J = ca.sum2(costs)
+    if pb.time_weight:
+        J = J + pb.time_weight * T
+    if pb.vibration:
+        qN, vN = X[:nq, N], X[nq:, N]
+        J = J + pb.vibration * _vibration_energy(robot, qN, vN)
+
+    w = [ca.vec(X), ca.vec(XC), ca.vec(U)] + ([T] if pb.free_time else [])
+    wsym = ca.vertcat(*w)
+    # variable bounds
+    inf = np.inf
+    xlo, xhi = np.full(nx, -inf), np.full(nx, inf)
+    for name, b in pb.state_bounds.items():
+        k = _state_index(robot, name, "state_bounds")
+        xlo[k], xhi[k] = float(b[0]), float(b[1])
+    Xlo, Xhi = np.tile(xlo[:, None], (1, N + 1)), np.tile(xhi[:, None], (1, N + 1))
+    Xlo[:, 0] = Xhi[:, 0] = x_start
+    ulo, uhi = (np.full(nu, -inf), np.full(nu, inf)) if pb.torque_bounds is None else \
+        _bounds(pb.torque_bounds, nu, "torque_bounds")
+    lbw = np.r_[Xlo.ravel(order="F"), np.tile(xlo, N * d), np.tile(ulo, N + 1)]
+    ubw = np.r_[Xhi.ravel(order="F"), np.tile(xhi, N * d), np.tile(uhi, N + 1)]
+    if pb.free_time:
+        lbw, ubw = np.r_[lbw, pb.time_bounds[0]], np.r_[ubw, pb.time_bounds[1]]
+
+    # ---------------------------------------------------------------- initial guess
+    T0 = pb.horizon
+    grid = np.linspace(0, T0, N + 1)
+    tcol = (grid[:N, None] + tau_c[None, 1:] * (T0 / N)).ravel()
+    if guess is not None:
+        Xg = _sample_guess(robot, guess, grid)
+        XCg = _sample_guess(robot, guess, tcol)
+        Ug = np.array([np.interp(grid, guess.t, guess.tau[:, i]) for i in range(nu)])
+    else:
+        x_end_guess = x_start.copy()
+        for k, val in fixed_end.items():
+            x_end_guess[k] = val
+        for i in deflection_end:
+            x_end_guess[robot.motor_indices[i]] = x_end_guess[robot.link_indices[i]]
+        s = grid / T0
+        Xg = x_start[:, None] + (x_end_guess - x_start)[:, None] * s[None, :]
+        XCg = x_start[:, None] + (x_end_guess - x_start)[:, None] * (tcol / T0)[None, :]
+        Ug = np.zeros((nu, N + 1))
+    w0 = np.r_[Xg.ravel(order="F"), XCg.ravel(order="F"), Ug.ravel(order="F")]
+    if pb.free_time:
+        w0 = np.r_[w0, T0]
+    w0 = np.clip(w0, lbw, ubw)
+
+    nlp = {"x": wsym, "f": J, "g": ca.vertcat(*g)}
+    opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.max_iter": 1000, "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-9}
+    if pb.method == "multiple_shooting":
+        raise ModelError("method 'multiple_shooting' is not available in this release; use 'collocation'")
+    opts.update({k if k.startswith("ipopt.") or k in ("print_time", "expand") else f"ipopt.{k}": v
+                 for k, v in pb.solver_options.items()})
+    solver = ca.nlpsol("ocp", "ipopt", nlp, opts)
+    wall = time.perf_counter()
+    sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=np.concatenate(glo), ubg=np.concatenate(ghi))
+    wall = time.perf_counter() - wall
+    st = solver.stats()
+    wopt = np.array(sol["x"]).ravel()
+    nX, nXC = nx * (N + 1), nx * N * d
+    Xs = wopt[:nX].reshape(nx, N + 1, order="F")
+    Us = wopt[nX + nXC:nX + nXC + nu * (N + 1)].reshape(nu, N + 1, order="F")
+    Topt = float(wopt[-1]) if pb.free_time else pb.horizon
+    gval = np.array(sol["g"]).ravel()
+    viol = float(np.max(np.maximum(np.concatenate(glo) - gval, gval - np.concatenate(ghi)), initial=0.0))
+    ok = bool(st.get("success", False))
+    status = str(st.get("return_status", ""))
+    stats = OCPStats(ok, status, int(st.get("iter_count", -1)), wall, float(sol["f"]), viol, Topt)
+    tgrid = np.linspace(0, Topt, N + 1)
+    q, v = Xs[:nq].T, Xs[nq:].T
+    fd = robot.functions["forward_dynamics"].map(N + 1)
+    a = np.array(fd(q.T, v.T, Us, np.tile(robot.p0[:, None], (1, N + 1)))).T
+    traj = Trajectory(tgrid, q, v, a, Us.T, robot.coordinates, robot=robot, success=ok, status=0 if ok else -1,
+                      message=None if ok else f"IPOPT: {status}", meta={"ocp": True, "T": Topt})
+    if not ok:
+        stats.message = (f"IPOPT did not converge ({status}) after {stats.iterations} iterations, constraint "
+                         f"violation {viol:.2e}. Try: a longer horizon or looser bounds (the problem may be "
+                         "infeasible), more intervals, an initial guess from inverse_dynamics, or "
+                         "solver_options={'max_iter': 3000}.")
+        traj.message = stats.message
+        return traj, stats
+    _verify(traj, stats, verify_tol)
+    return traj, stats
+
+
+def _vibration_energy(robot, q, v):
+    """Kinetic energy plus elastic energy (J) — zero at rest and undeformed."""
+    K, Ve, _ = robot.functions["energy"](q, v, robot.p0)
+    return K + Ve
+
+
+def _sample_guess(robot, traj, times):
+    out = np.zeros((2 * robot.nq, len(times)))
+    for j, name in enumerate(robot.coordinates):
+        for k, col in enumerate((name, "v_" + name)):
+            try:
+                series = traj.column(col)
+            except KeyError:
+                continue
+            out[j + k * robot.nq] = np.interp(times, traj.t, series)
+    return out
+
+
+def _verify(traj, stats, tol):
+    """Re-simulate the optimal piecewise-linear torques with IDAS from the same initial
+    state and compare on the grid."""
+    from .simulate import simulate
+
+    robot = traj.robot
+    torque = [{"times": traj.t.tolist(), "values": traj.tau[:, i].tolist()} for i in range(robot.nu)]
+    re = simulate(robot, float(traj.t[-1]), torque=torque, q0=traj.q[0], v0=traj.v[0], t_eval=traj.t,
+                  rtol=1e-10, atol=1e-12)
+    if not re.success:
+        stats.message = f"re-simulation failed: {re.message}"
+        traj.success = False
+        traj.message = stats.message
+        return
+    joints = sorted(set(robot.motor_indices) | set(robot.link_indices))
+    joint_err = float(np.max(np.abs(re.q[:, joints] - traj.q[:, joints])))
+    tip_err = float(np.max(np.linalg.norm(re.end_effector - traj.end_effector, axis=1)))
+    stats.resimulation_error_rad = joint_err
+    stats.resimulation_error_m = tip_err
+    stats.verified = joint_err <= tol and tip_err <= tol
+    traj.extra["resimulated_ee_error"] = np.linalg.norm(re.end_effector - traj.end_effector, axis=1)
+    if not stats.verified:
+        stats.message = (f"the optimal torques, re-simulated with IDAS, drift from the optimiser's trajectory by "
+                         f"{joint_err:.2e} rad (joint angles) and {tip_err:.2e} m (end effector), above {tol:g}: the "
+                         "transcription is too coarse — use more intervals or a higher degree")
+        traj.success = False
+        traj.message = stats.message
+    else:
+        stats.message = (f"IPOPT converged in {stats.iterations} iterations; re-simulation agrees to "
+                         f"{joint_err:.1e} / {tip_err:.1e} m")
+
+
+__all__ = ["OCP", "OCPStats", "solve_ocp"]
