@@ -43,7 +43,7 @@ class OCP:
     effort, time_weight, vibration : weights of ∫|τ|² dt, T and the residual vibration energy
         (kinetic + elastic energy at T).
     tracking : list of (Task, weight): weight ∫|y(q) − ρ(t)|² dt.
-    path : list of Tasks imposed as equalities y(q) = ρ(t) at every collocation point.
+    path : list of Tasks imposed as equalities y(q) = ρ(t) at the grid nodes after t = 0.
     """
 
     robot: Robot
@@ -193,7 +193,6 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     t0 = ca.SX.sym("t0")
     Xall = ca.horzcat(Xk, Xc)
     defects, cost = [], 0
-    path_res = []
     for j in range(1, d + 1):
         xdot = sum(C[r, j] * Xall[:, r] for r in range(d + 1)) / h
         xj = Xc[:, j - 1]
@@ -207,11 +206,13 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
             cost += pb.effort * w * ca.sumsqr(uj)
         for task, weight in pb.tracking:
             cost += weight * w * ca.sumsqr(task.output(robot, q) - task.reference(tj))
-        for task in pb.path:
-            path_res.append(task.output(robot, q) - task.reference(tj))
     x_end = sum(D[r] * Xall[:, r] for r in range(d + 1))
-    interval = ca.Function("interval", [Xk, Xc, U0, U1, h, t0],
-                           [ca.vertcat(*defects), x_end, cost, ca.vertcat(*path_res) if path_res else ca.SX(0, 1)])
+    interval = ca.Function("interval", [Xk, Xc, U0, U1, h, t0], [ca.vertcat(*defects), x_end, cost])
+    # path equalities at the grid nodes 1..N (node 0 is the given initial state): at every
+    # collocation point they would outnumber the torques that can satisfy them
+    qs, ts = ca.SX.sym("q", nq), ca.SX.sym("t")
+    node_path = ca.Function("path", [qs, ts], [ca.vertcat(*[task.output(robot, qs) - task.reference(ts)
+                                                            for task in pb.path]) if pb.path else ca.SX(0, 1)])
 
     # ---------------------------------------------------------------- the NLP (MX, mapped)
     X = ca.MX.sym("X", nx, N + 1)
@@ -221,7 +222,8 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     hk = T / N
     tk = ca.DM(np.arange(N)).T * hk
     # interval k uses the columns k·d … k·d + d − 1 of XC
-    defect, xend, costs, pres = interval.map(N)(X[:, :N], XC, U[:, :N], U[:, 1:], ca.repmat(hk, 1, N), tk)
+    defect, xend, costs = interval.map(N)(X[:, :N], XC, U[:, :N], U[:, 1:], ca.repmat(hk, 1, N), tk)
+    pres = node_path.map(N)(X[:nq, 1:], tk + hk)
     g = [ca.vec(defect), ca.vec(xend - X[:, 1:])]
     glo = [np.zeros(defect.numel()), np.zeros(nx * N)]
     ghi = [np.zeros(defect.numel()), np.zeros(nx * N)]

@@ -228,7 +228,7 @@ def _piecewise_linear(traj, until=None):
 def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> dict:
     """Solve an optimal-control problem, verify it by re-simulation, compare it with the
     rigid model's answer applied to the flexible robot, and write files and figures."""
-    from .inverse import inverse_dynamics
+    from .inverse import inverse_dynamics, path_error
     from .ocp import OCP, solve_ocp
 
     robot = Robot(problem.robot_spec)
@@ -279,6 +279,14 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
                         runs[name].joint_deflection(j)[after])))
             e = runs[name].energy
             res["energy_at_T_J"] = float(e["kinetic"][after][0] + e["elastic"][after][0])
+            for k, (task, _) in enumerate(problem.tracking, start=1):
+                during = runs[name].t <= T + 1e-12
+                err = path_error(runs[name], task)["series"][during]
+                res[f"tracking{k}_error_max"] = float(np.max(err))
+                res[f"tracking{k}_error_rms"] = float(np.sqrt(np.mean(err**2)))
+            for k, task in enumerate(problem.path, start=1):
+                during = runs[name].t <= T + 1e-12
+                res[f"path{k}_error_max"] = float(np.max(path_error(runs[name], task)["series"][during]))
             summary[name.replace(" ", "_").replace("-", "_")] = res
             fname = "resimulated_optimal.csv" if name == "optimal torques" else "rigid_torques_on_flexible.csv"
             summary["files"].append(os.fspath(runs[name].to_csv(out / fname)))

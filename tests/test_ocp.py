@@ -77,3 +77,35 @@ def test_bad_problems_are_reported():
                                 torque_bounds=(-0.01, 0.01), effort=1.0, solver_options={"max_iter": 50}))
     assert not stats.success and not traj.success
     assert "IPOPT did not converge" in stats.message and "Try:" in stats.message
+
+
+def test_tip_tracking_is_solved_over_the_whole_horizon(tmp_path):
+    """The causal inverse refuses tip tracking (non-minimum phase); the optimal-control
+    problem tracks the tip to micrometres, with torque before the tip moves (pre-actuation),
+    while the rigid model's answer applied to the flexible robot misses by centimetres."""
+    import json
+
+    from flexoc.cli import main
+
+    assert main(["run", "problems/ocp_tip_tracking.yaml", "--out", str(tmp_path), "--quiet"]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["ocp"]["verified"]
+    optimal, rigid = s["optimal_torques"], s["rigid_model_torques"]
+    assert optimal["tracking1_error_max"] < 1e-4
+    assert rigid["tracking1_error_max"] > 100 * optimal["tracking1_error_max"]
+    traj = flexoc.Trajectory.from_csv(tmp_path / "ocp_solution.csv")
+    assert np.max(np.abs(traj.tau[traj.t < 0.9, 0])) > 0.05          # acts before the tip starts at t = 1 s
+
+
+def test_ocp_problem_file_errors_are_clear(tmp_path):
+    from flexoc.config.problem import load_problem
+
+    base = {"kind": "ocp", "name": "x", "robot": str(__import__("pathlib").Path("configs/paper_single_link.yaml")
+                                                       .resolve()), "horizon": 1.0, "cost": {"effort": 1.0}}
+    for change, message in [({"cost": {}}, "no cost"),
+                            ({"torque_bounds": [2.0, -2.0]}, "torque_bounds: lower"),
+                            ({"free_time": True, "time_bounds": [2.0, 3.0]}, "outside time_bounds"),
+                            ({"intervals": 0}, "intervals"),
+                            ({"guess": "inverse"}, "guess: inverse needs guess_task")]:
+        with pytest.raises(flexoc.ConfigError, match=message):
+            load_problem({**base, **change})
