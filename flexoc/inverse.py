@@ -162,9 +162,11 @@ class InverseProblem:
         P = np.block([[A, B], [C, np.zeros((C.shape[0], m))]])
         Q = np.block([[np.eye(n), np.zeros((n, m))], [np.zeros((C.shape[0], n + m))]])
         z = scipy.linalg.eigvals(P, Q)
-        z = z[np.isfinite(z)]
-        scale = max(1.0, float(np.max(np.abs(z)))) if z.size else 1.0
-        unstable = z[z.real > 1e-6 * scale]
+        # the pencil's infinite eigenvalues come out as huge finite numbers: keep the zeros
+        # on the scale of the system's own poles, and judge their sign on that scale
+        scale = max(1.0, float(np.max(np.abs(np.linalg.eigvals(A)))))
+        z = z[np.isfinite(z) & (np.abs(z) < 1e4 * scale)]
+        unstable = z[z.real > 1e-8 * scale]
         if unstable.size:
             raise NonMinimumPhaseError(
                 f"the task output has unstable zero dynamics (invariant zeros with positive real part: "

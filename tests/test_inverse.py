@@ -93,6 +93,11 @@ def test_tip_tracking_of_a_flexible_link_is_refused_as_non_minimum_phase():
                                                                           "joints.1.stiffness": None})
     with pytest.raises(NonMinimumPhaseError, match="non-minimum phase"):
         inverse_dynamics(robot, Coordinate(axis="y", value="0.1*sin(t)"), t_final=1.0)
+    # with a flexible joint too (the pencil's spurious huge zeros must not set the scale)
+    soft = flexoc.load_robot("configs/paper_single_link.yaml", overrides={"joints.1.stiffness": 200.0,
+                                                                         "links.1.modes.bending_y": 2})
+    with pytest.raises(NonMinimumPhaseError, match=r"\(12\.6\d*\+0j\), \(36\.2"):
+        inverse_dynamics(soft, Coordinate(axis="y", value="0.1*sin(t)"), t_final=1.0)
     # the joint angle itself leaves the link's clamped modes as (marginally stable) zero dynamics
     tr = inverse_dynamics(robot, JointLaw(joint=1, value="0.2*(1 - cos(t))"), t_final=2.0, dt_out=0.05)
     assert tr.success and np.max(tr.column("constraint_residual")) < 1e-8
