@@ -31,7 +31,7 @@ class OCP:
     ----------
     horizon : final time T (s); with ``free_time`` the initial guess, bounded by ``time_bounds``.
     intervals, degree, scheme : N grid intervals, collocation degree d, "radau" | "legendre".
-    method : "collocation" | "multiple_shooting" (IDAS on each interval, exact sensitivities).
+    method : "collocation" (multiple shooting is not implemented yet).
     initial : {coordinate or "v_"+coordinate: value}; unnamed states start at the robot's
         q0 and at rest.
     final : {coordinate or "v_"+coordinate: value} at t = T.
@@ -66,12 +66,16 @@ class OCP:
     tracking: list = field(default_factory=list)
     path: list = field(default_factory=list)
     solver_options: dict = field(default_factory=dict)
+    """IPOPT options (``max_iter``, ``tol``, ...) and CasADi's (``jit``, ``compiler``,
+    ``jit_options``, ``expand``). ``{"jit": True, "compiler": "shell"}`` compiles the NLP
+    (about 35 s for the slew) and then runs IPOPT ~5× faster: worth it for repeated solves."""
 
     def __post_init__(self):
         if self.scheme not in ("radau", "legendre"):
             raise ModelError(f"`scheme` must be 'radau' or 'legendre', got {self.scheme!r}")
-        if self.method not in ("collocation", "multiple_shooting"):
-            raise ModelError(f"`method` must be 'collocation' or 'multiple_shooting', got {self.method!r}")
+        if self.method != "collocation":
+            raise ModelError(f"`method`: found {self.method!r}; only 'collocation' is available in this release "
+                             "(multiple shooting with IDAS is not implemented yet)")
         if not (isinstance(self.intervals, int) and self.intervals >= 1):
             raise ModelError(f"`intervals` must be a positive integer, got {self.intervals!r}")
         if not 1 <= self.degree <= 9:
@@ -298,11 +302,19 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     nlp = {"x": wsym, "f": J, "g": ca.vertcat(*g)}
     opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": 1000, "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-9}
-    if pb.method == "multiple_shooting":
-        raise ModelError("method 'multiple_shooting' is not available in this release; use 'collocation'")
-    opts.update({k if k.startswith("ipopt.") or k in ("print_time", "expand") else f"ipopt.{k}": v
+    # CasADi's own nlpsol options pass as they are, everything else goes to IPOPT
+    casadi_keys = {"expand", "jit", "compiler", "jit_options", "print_time", "verbose_init", "calc_lam_p"}
+    opts.update({k if k.startswith("ipopt.") or k in casadi_keys else f"ipopt.{k}": v
                  for k, v in pb.solver_options.items()})
-    solver = ca.nlpsol("ocp", "ipopt", nlp, opts)
+    # one solver per problem definition, kept on the problem: a re-solve (warm start, new
+    # guess) skips the construction — which is what costs with solver_options={"jit": True}
+    key = (verbose, id(robot), repr([(f, getattr(pb, f)) for f in pb.__dataclass_fields__ if f != "robot"]))
+    cached = pb.__dict__.get("_solver")
+    if cached is not None and cached[0] == key:
+        solver = cached[1]
+    else:
+        solver = ca.nlpsol("ocp", "ipopt", nlp, opts)
+        pb.__dict__["_solver"] = (key, solver)
     wall = time.perf_counter()
     sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=np.concatenate(glo), ubg=np.concatenate(ghi))
     wall = time.perf_counter() - wall

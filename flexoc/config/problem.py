@@ -211,7 +211,7 @@ class OCPProblemFileIn(_Input):
     intervals: int = Field(100, ge=1, le=5000)
     degree: int = Field(3, ge=1, le=9)
     scheme: Literal["radau", "legendre"] = "radau"
-    method: Literal["collocation", "multiple_shooting"] = "collocation"
+    method: Literal["collocation"] = "collocation"     # multiple shooting: not implemented yet
     initial: dict[str, float] = Field(default_factory=dict)
     final: dict[str, float] = Field(default_factory=dict)
     rest_to_rest: bool = False
