@@ -111,9 +111,13 @@ def cmd_run(args) -> int:
     summary = run_problem(args.problem, out_dir=args.out, overrides=_parse_sets(args.set),
                           progress=not args.quiet)
     if not summary["success"]:
-        failed = [n for n, c in summary["cases"].items() if not c["success"]]
-        print(f"solver failure in case(s) {', '.join(failed)}; their partial results are marked "
-              ".incomplete", file=sys.stderr)
+        if "cases" in summary:
+            failed = [n for n, c in summary["cases"].items() if not c["success"]]
+            print(f"solver failure in case(s) {', '.join(failed)}; their partial results are marked "
+                  ".incomplete", file=sys.stderr)
+        else:
+            reason = summary.get("ocp", {}).get("message") or "see summary.json"
+            print(f"solver failure or unverified result: {reason}", file=sys.stderr)
         return 1
     return 0
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .errors import ModelError
+from .errors import ModelError, SolverError
 from .model.robot import Robot
 from .trajectory import Trajectory
 
@@ -396,4 +396,44 @@ def _verify(traj, stats, tol):
                          f"{joint_err:.1e} / {tip_err:.1e} m")
 
 
-__all__ = ["OCP", "OCPStats", "solve_ocp"]
+__all__ = ["OCP", "OCPStats", "minimum_time", "solve_ocp"]
+
+
+def minimum_time(problem: OCP, t_min: float, t_max: float, *, rel_tol: float = 5e-3, guess: Trajectory | None = None,
+                 log=None) -> tuple[Trajectory, OCPStats, list]:
+    """Shortest horizon for which the (bounded) problem is feasible, by bisection on T.
+
+    Each trial solves the fixed-horizon problem (its cost — e.g. effort — picks the
+    solution among the feasible ones); IPOPT's "infeasible" answers shrink the bracket from
+    below, successes from above. More robust than a free final time in one NLP, whose
+    bang-bang optimum IPOPT reaches only locally. Returns the solution at the smallest
+    feasible T found (within ``rel_tol``), its stats, and the list of (T, feasible) trials.
+    """
+    from dataclasses import replace
+
+    if not 0 < t_min < t_max:
+        raise ModelError(f"minimum_time: need 0 < t_min < t_max, got {t_min}, {t_max}")
+    trials = []
+
+    def attempt(T, g):
+        pb = replace(problem, horizon=T, free_time=False, time_weight=0.0)
+        traj, stats = solve_ocp(pb, guess=g)
+        ok = stats.return_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        trials.append((T, ok))
+        if log:
+            log(f"    T = {T:.4f} s: {'feasible' if ok else stats.return_status}")
+        return ok, traj, stats
+
+    ok, best, best_stats = attempt(t_max, guess)
+    if not ok:
+        raise SolverError(f"minimum_time: the problem is infeasible even at T = {t_max:g} s "
+                          f"({best_stats.return_status}); raise time_bounds[1] or loosen the bounds")
+    lo, hi = t_min, t_max
+    while (hi - lo) > rel_tol * hi:
+        mid = 0.5 * (lo + hi)
+        ok, traj, stats = attempt(mid, best)
+        if ok:
+            hi, best, best_stats = mid, traj, stats
+        else:
+            lo = mid
+    return best, best_stats, trials

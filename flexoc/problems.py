@@ -249,7 +249,15 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
     if problem.guess == "inverse":
         guess = inverse_dynamics(robot, problem.guess_task, extra=list(problem.guess_extra), t_final=opts["horizon"],
                                  dt_out=opts["horizon"] / opts["intervals"])
-    traj, stats = solve_ocp(OCP(robot, tracking=list(problem.tracking), path=list(problem.path), **opts), guess=guess)
+    ocp = OCP(robot, tracking=list(problem.tracking), path=list(problem.path), **opts)
+    if problem.minimum_time:
+        from .ocp import minimum_time
+
+        log(f"  minimum time by bisection on T in {list(opts['time_bounds'])} s:")
+        traj, stats, trials = minimum_time(ocp, *opts["time_bounds"], guess=guess, log=log)
+        summary["minimum_time_trials"] = [{"T": t, "feasible": ok} for t, ok in trials]
+    else:
+        traj, stats = solve_ocp(ocp, guess=guess)
     suffix = "" if traj.success else ".incomplete"
     summary["files"].append(os.fspath(traj.to_csv(out / f"ocp_solution{suffix}.csv")))
     summary["ocp"] = {k: getattr(stats, k) for k in ("success", "return_status", "iterations", "wall_time", "cost",

@@ -109,3 +109,20 @@ def test_ocp_problem_file_errors_are_clear(tmp_path):
                             ({"guess": "inverse"}, "guess: inverse needs guess_task")]:
         with pytest.raises(flexoc.ConfigError, match=message):
             load_problem({**base, **change})
+
+
+def test_minimum_time_move_saturates_the_torque_bound():
+    """Bisection on T: the shortest feasible rest-to-rest move under |τ| <= 3 N·m uses the
+    whole torque range, and the trial just below it is infeasible."""
+    from flexoc.ocp import minimum_time
+
+    robot = flexoc.load_robot("configs/paper_single_link.yaml", overrides={"links.1.modes.bending_y": 2})
+    pb = OCP(robot, horizon=3.0, intervals=100, degree=4, final={"q1_link": np.pi / 2, "q1_motor": np.pi / 2},
+             rest_to_rest=True, effort=1.0, torque_bounds=(-3.0, 3.0), solver_options={"max_iter": 300})
+    traj, stats, trials = minimum_time(pb, 1.0, 3.0, rel_tol=0.05)
+    T = stats.horizon
+    assert stats.verified and 2.0 < T < 2.2
+    assert np.max(np.abs(traj.tau)) > 0.999 * 3.0
+    below = [t for t, ok in trials if not ok and t < T]
+    assert below and max(below) > 0.95 * T          # infeasible within 5 % under T
+    assert all(ok for t, ok in trials if t >= T)

@@ -207,6 +207,7 @@ class OCPProblemFileIn(_Input):
     set: dict[str, Any] = Field(default_factory=dict)
     horizon: Positive
     free_time: bool = False
+    minimum_time: bool = False      # bisection on T over time_bounds (see flexoc.ocp.minimum_time)
     time_bounds: tuple[Positive, Positive] = (1e-3, 1e3)
     intervals: int = Field(100, ge=1, le=5000)
     degree: int = Field(3, ge=1, le=9)
@@ -240,6 +241,8 @@ class OCPProblemFileIn(_Input):
         if self.torque_bounds is not None and np.any(np.asarray(self.torque_bounds[0], float)
                                                      > np.asarray(self.torque_bounds[1], float)):
             raise ValueError(f"torque_bounds: lower {self.torque_bounds[0]} above upper {self.torque_bounds[1]}")
+        if self.minimum_time and self.free_time:
+            raise ValueError("minimum_time and free_time exclude each other: choose bisection or one free-time NLP")
         c = self.cost
         if not (c.effort or c.time or c.vibration or c.tracking):
             raise ValueError("cost: the problem has no cost; set effort, time, vibration or tracking")
@@ -266,6 +269,7 @@ class OCPProblemSpec:
     guess_extra: tuple
     compare_rigid: bool
     settle: float
+    minimum_time: bool = False
 
 
 @dataclass(frozen=True)
@@ -417,7 +421,7 @@ def _ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
                                     "state_bounds", "solver_options"})
     opts.update(effort=prob.cost.effort, time_weight=prob.cost.time, vibration=prob.cost.vibration)
     return OCPProblemSpec(prob.name, prob.kind, prob.description, file, base, spec, opts, tracking, path,
-                          prob.guess, gtask, gextra, prob.compare_rigid, prob.settle)
+                          prob.guess, gtask, gextra, prob.compare_rigid, prob.settle, prob.minimum_time)
 
 
 def _check_inputs(case: Case, file: str, base: Path, k: int) -> None:
