@@ -11,15 +11,15 @@ from flexoc.errors import ConfigError
 
 
 def write_problem(tmp_path, **changes):
+    import os
+
     data = {
-        "kind": "simulate", "name": "tiny", "robot": "PLACEHOLDER", "t_final": 0.5, "dt_out": 0.05,
+        "kind": "simulate", "name": "tiny", "robot": os.path.abspath("configs/paper_single_link.yaml"),
+        "t_final": 0.5, "dt_out": 0.05,
         "torque": {1: {"expression": "sin(pi*t)", "from": 0, "to": 2}},
         "cases": [{"name": "k50"}, {"name": "k200", "set": {"joints.1.stiffness": 200.0}}],
         "plots": [{"file": "q.png", "y": "q1_link"}],
     }
-    import os
-
-    data["robot"] = os.path.abspath("configs/paper_single_link.yaml")
     data.update(changes)
     path = tmp_path / "problem.yaml"
     path.write_text(yaml.safe_dump(data))
