@@ -16,6 +16,9 @@ from .errors import ConfigError, ModelError, SolverError
 def _robot(path):
     from .robot_io import load_robot
 
+    if _is_problem(path):
+        raise ConfigError(f"{path} is a problem file (it has a 'kind' key); this command takes a robot file, "
+                          "e.g. the one its 'robot' key names — or use: flexoc run " + str(path))
     return load_robot(path)
 
 
@@ -39,8 +42,11 @@ def cmd_check(args) -> int:
         try:
             if _is_problem(path):
                 prob = load_problem(path)
-                print(f"ok: {path}: {prob.kind} problem {prob.name!r}, {len(prob.cases)} case(s): "
-                      + ", ".join(c.name for c in prob.cases))
+                if hasattr(prob, "cases"):
+                    what = f"{len(prob.cases)} case(s): " + ", ".join(c.name for c in prob.cases)
+                else:
+                    what = f"robot {prob.robot_spec.name!r}"
+                print(f"ok: {path}: {prob.kind} problem {prob.name!r}, {what}")
                 continue
             spec = load_robot_spec(path)
         except ConfigError as exc:

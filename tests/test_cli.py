@@ -52,3 +52,18 @@ def test_missing_file_exits_2(capsys):
 def test_console_script(args, code):
     proc = subprocess.run([sys.executable, "-m", "flexoc.cli", *args], capture_output=True, text=True)
     assert proc.returncode == code
+
+
+def test_check_accepts_every_shipped_problem_and_config(capsys):
+    from pathlib import Path
+
+    files = sorted(str(p) for p in Path("problems").glob("*.yaml"))
+    files += sorted(str(p) for p in Path("configs").glob("*.yaml"))
+    assert main(["check", *files]) == 0
+    out = capsys.readouterr().out
+    assert out.count("ok: ") == len(files)
+
+
+def test_info_on_a_problem_file_says_so(capsys):
+    assert main(["info", "problems/paper_single_link_stiffness.yaml"]) == 2
+    assert "is a problem file" in capsys.readouterr().err
