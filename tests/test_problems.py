@@ -107,3 +107,10 @@ def test_an_interrupted_run_leaves_no_summary_and_no_partial_file(tmp_path, monk
     assert main(["run", str(path), "--out", str(out), "--quiet"]) == 130
     assert sorted(p.name for p in out.iterdir()) == ["k50.csv"]
     assert '"success": true' in (out / "k50.csv").read_text().splitlines()[0]
+
+
+def test_a_bad_override_is_reported_as_the_override(tmp_path, capsys):
+    path = write_problem(tmp_path)
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet", "--set", "joints.1.stifness=5"]) == 2
+    err = capsys.readouterr().err
+    assert "the overrides {'joints.1.stifness': 5} give an invalid robot" in err

@@ -362,6 +362,12 @@ def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | No
     robot_path = Path(prob.robot)
     if not robot_path.is_absolute():
         robot_path = base / robot_path
+    if robot_over:     # command-line (or API) overrides: reported as theirs, not a case's
+        try:
+            load_robot_spec(robot_path, overrides=robot_over)
+        except ConfigError as exc:
+            raise ConfigError(f"invalid problem file {file}: the overrides {robot_over} give an invalid "
+                              f"robot:\n{exc}") from None
     cases = []
     for k, c in enumerate(prob.cases, start=1):
         values = {**prob.set, **robot_over, **c.set}
