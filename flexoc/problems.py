@@ -33,9 +33,9 @@ def initial_state(robot: Robot, q_named: dict, v_named: dict):
     return q, v
 
 
-def simulate_case(problem: Problem, case, *, progress: bool = False) -> Trajectory:
-    """Simulate one case of a problem."""
-    robot = Robot(case.robot_spec)
+def simulate_case(problem: Problem, case, *, progress: bool = False, robot: Robot | None = None) -> Trajectory:
+    """Simulate one case of a problem (on ``robot`` if already built from its spec)."""
+    robot = robot or Robot(case.robot_spec)
     q0, v0 = initial_state(robot, case.q_init, case.v_init)
     s = problem.solver
     return simulate(robot, problem.t_final, torque=case.torque, prescribed=case.prescribed or None,
@@ -77,10 +77,11 @@ def run_problem(source, *, out_dir=None, overrides=None, progress: bool = True, 
         return run_inverse_problem(problem, out, progress=progress, log=log)
     if isinstance(problem, OCPProblemSpec):
         return run_ocp_problem(problem, out, progress=progress, log=log)
-    _check_plot_series(problem)
+    robots = {case.name: Robot(case.robot_spec) for case in problem.cases}
+    _check_plot_series(problem, robots)
     trajectories, summary = {}, {"problem": problem.name, "source": problem.source, "cases": {}, "files": []}
     for case in problem.cases:
-        traj = simulate_case(problem, case, progress=progress)
+        traj = simulate_case(problem, case, progress=progress, robot=robots[case.name])
         trajectories[case.name] = traj
         written = []
         suffix = "" if traj.success else ".incomplete"
@@ -123,12 +124,12 @@ def _jsonable(x):
     return str(x)
 
 
-def _check_plot_series(problem: Problem) -> None:
+def _check_plot_series(problem: Problem, robots: dict) -> None:
     """Every series a plot names must exist for the cases it draws (checked before running)."""
     from .errors import ConfigError
 
     for case in problem.cases:
-        robot = Robot(case.robot_spec)
+        robot = robots[case.name]
         empty = Trajectory(np.zeros(0), np.zeros((0, robot.nq)), np.zeros((0, robot.nq)), np.zeros((0, robot.nq)),
                            np.zeros((0, robot.nu)), robot.coordinates, robot=robot)
         names = empty.columns()

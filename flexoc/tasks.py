@@ -187,8 +187,19 @@ class Spline(Task):
         return ca.vertcat(*out)
 
 
+class _ScalarTask(Task):
+    """A task of one constraint whose reference is ``self.value`` (number or formula of t)."""
+
+    @property
+    def n(self):
+        return 1
+
+    def reference(self, t):
+        return time_function(self.value, t, where=f"{type(self).__name__} value")
+
+
 @dataclass(frozen=True)
-class Orientation(Task):
+class Orientation(_ScalarTask):
     """Angle (rad) of the end-effector frame about a base axis, e.g. the heading of a
     planar arm's last link about z; ``value`` is a number or a formula of t."""
 
@@ -197,10 +208,6 @@ class Orientation(Task):
 
     def __post_init__(self):
         _check_axis(self.axis, "orientation")
-
-    @property
-    def n(self):
-        return 1
 
     def output(self, robot, q):
         name = robot.frame_names[-1]
@@ -211,36 +218,26 @@ class Orientation(Task):
             return ca.atan2(-R[2, 0], R[0, 0])
         return ca.atan2(R[2, 1], R[1, 1])
 
-    def reference(self, t):
-        return time_function(self.value, t, where="orientation.value")
-
 
 @dataclass(frozen=True)
-class JointLaw(Task):
+class JointLaw(_ScalarTask):
     """Link angle of joint ``joint`` (1-based) held at, or following, ``value`` (rad; a
     number or a formula of t)."""
 
     joint: int
     value: object = 0.0
 
-    @property
-    def n(self):
-        return 1
-
     def output(self, robot, q):
         if not 1 <= self.joint <= robot.nu:
             raise ConfigError(f"joint law: joint {self.joint} does not exist; joints are 1..{robot.nu}")
         return q[robot.link_indices[self.joint - 1]]
-
-    def reference(self, t):
-        return time_function(self.value, t, where=f"joint {self.joint} law")
 
 
 JointHold = JointLaw
 
 
 @dataclass(frozen=True)
-class Coordinate(Task):
+class Coordinate(_ScalarTask):
     """One coordinate (``axis`` x, y or z, base frame, m) of the end effector, held at or
     following ``value`` (a number or a formula of t)."""
 
@@ -250,15 +247,8 @@ class Coordinate(Task):
     def __post_init__(self):
         _check_axis(self.axis, "coordinate")
 
-    @property
-    def n(self):
-        return 1
-
     def output(self, robot, q):
         return _end_effector(robot, q)["xyz".index(self.axis)]
-
-    def reference(self, t):
-        return time_function(self.value, t, where=f"coordinate {self.axis}")
 
 #: task kinds as written in problem files
 TASKS = {"circle": Circle, "line": Line, "spline": Spline, "orientation": Orientation, "joint": JointLaw,

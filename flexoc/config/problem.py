@@ -386,15 +386,25 @@ def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | No
                    prob.outputs.model_dump())
 
 
+def _validated(model, data, file):
+    """The problem file validated by ``model``; errors as one ConfigError with key paths."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, file, kind="problem")) from None
+
+
+def _robot_of(prob, base: Path, robot_over: Mapping) -> RobotSpec:
+    """The robot a problem names (path relative to the problem file), with its overrides."""
+    robot_path = Path(prob.robot) if Path(prob.robot).is_absolute() else base / prob.robot
+    return load_robot_spec(robot_path, overrides={**prob.set, **robot_over} or None)
+
+
 def _inverse_problem(data, file, base, robot_over) -> InverseProblemSpec:
     from flexoc.tasks import task_from_dict
 
-    try:
-        prob = InverseProblemFileIn.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, file, kind="problem")) from None
-    robot_path = Path(prob.robot) if Path(prob.robot).is_absolute() else base / prob.robot
-    spec = load_robot_spec(robot_path, overrides={**prob.set, **robot_over} or None)
+    prob = _validated(InverseProblemFileIn, data, file)
+    spec = _robot_of(prob, base, robot_over)
     try:
         task = task_from_dict(prob.task, "task", base)
         extra = tuple(task_from_dict(e, f"extra.{k}", base) for k, e in enumerate(prob.extra, start=1))
@@ -408,12 +418,8 @@ def _inverse_problem(data, file, base, robot_over) -> InverseProblemSpec:
 def _ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
     from flexoc.tasks import task_from_dict
 
-    try:
-        prob = OCPProblemFileIn.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, file, kind="problem")) from None
-    robot_path = Path(prob.robot) if Path(prob.robot).is_absolute() else base / prob.robot
-    spec = load_robot_spec(robot_path, overrides={**prob.set, **robot_over} or None)
+    prob = _validated(OCPProblemFileIn, data, file)
+    spec = _robot_of(prob, base, robot_over)
     try:
         tracking = tuple((task_from_dict(t["task"], f"cost.tracking.{k}.task", base), float(t.get("weight", 1.0)))
                          for k, t in enumerate(prob.cost.tracking, start=1))
