@@ -113,21 +113,27 @@ def parse_expression(text: str, t, *, where: str = "expression", names: Mapping 
     return build(tree) * 1.0
 
 
+def read_columns(path, names, where: str) -> list[np.ndarray]:
+    """The named columns of a CSV file (header row; lines starting with '#' skipped)."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{where}: file {str(path)!r} not found")
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    header = [h.strip() for h in rows[0]]
+    for name in names:
+        if name not in header:
+            raise ConfigError(f"{where}: column {name!r} not in {str(path)!r}; columns are {', '.join(header)}")
+    data = np.array([[float(x) for x in r] for r in rows[1:]]).reshape(-1, len(header))
+    return [data[:, header.index(n)] for n in names]
+
+
 def _table(spec: Mapping, t, where: str, base_dir: Path | None):
     path = Path(spec["table"])
     if base_dir is not None and not path.is_absolute():
         path = base_dir / path
-    if not path.exists():
-        raise ConfigError(f"{where}.table: file {str(path)!r} not found")
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
-    header = [h.strip() for h in rows[0]]
     tname, col = spec.get("time", "t"), spec.get("column")
-    for name in (tname, col):
-        if name not in header:
-            raise ConfigError(f"{where}: column {name!r} not in {str(path)!r}; columns are {', '.join(header)}")
-    data = np.array([[float(x) for x in r] for r in rows[1:]])
-    tt, yy = data[:, header.index(tname)], data[:, header.index(col)]
+    tt, yy = read_columns(path, [tname, col], f"{where}.table")
     if len(tt) < 2 or np.any(np.diff(tt) <= 0):
         raise ConfigError(f"{where}: the time column of {str(path)!r} must increase strictly, with at least 2 rows")
     interp = ca.interpolant(f"table_{col}", "linear", [tt.tolist()], yy.tolist())

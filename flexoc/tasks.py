@@ -12,7 +12,6 @@ differentiated exactly as often as the inversion needs). Units: m, rad, s.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ConfigError
-from .inputs import time_function
+from .inputs import read_columns, time_function
 
 PLANES = {"xy": (0, 1), "yz": (1, 2), "xz": (0, 2), "xyz": (0, 1, 2)}
 
@@ -56,8 +55,21 @@ class Task:
         return f"{type(self).__name__}: {self.n} constraint(s)"
 
 
+class _PointTask(Task):
+    """Tasks on the end-effector position: its components in ``self.plane`` ("xy", "yz",
+    "xz" or "xyz"), base frame."""
+
+    @property
+    def n(self):
+        return len(_plane(self.plane))
+
+    def output(self, robot, q):
+        p = _end_effector(robot, q)
+        return ca.vertcat(*[p[i] for i in _plane(self.plane)])
+
+
 @dataclass(frozen=True)
-class Circle(Task):
+class Circle(_PointTask):
     """End effector on a circle: centre + radius (cos(ωt + phase), sin(ωt + phase)) in
     ``plane`` of the base frame (m, rad/s, rad)."""
 
@@ -72,16 +84,9 @@ class Circle(Task):
             raise ConfigError(f"circle center: found {list(self.center)}; expected 2 coordinates in the plane")
         if not self.radius > 0:
             raise ConfigError(f"circle radius: found {self.radius}; expected a number > 0 (m)")
-        _plane(self.plane)
+        if len(_plane(self.plane)) != 2:
+            raise ConfigError(f"circle plane: found {self.plane!r}; expected a plane: 'xy', 'yz' or 'xz'")
 
-    @property
-    def n(self):
-        return 2
-
-    def output(self, robot, q):
-        p = _end_effector(robot, q)
-        i, j = _plane(self.plane)
-        return ca.vertcat(p[i], p[j])
 
     def reference(self, t):
         a = self.omega * t + self.phase
@@ -104,7 +109,7 @@ def _smooth_step(s, law):
 
 
 @dataclass(frozen=True)
-class Line(Task):
+class Line(_PointTask):
     """End effector on a straight line from ``start`` to ``end`` (points in ``plane``, m)
     over ``duration`` s with a smooth time law, then held at ``end``."""
 
@@ -123,14 +128,6 @@ class Line(Task):
             raise ConfigError(f"line duration: found {self.duration}; expected a number > 0 (s)")
         _smooth_step(0.5, self.law)
 
-    @property
-    def n(self):
-        return len(_plane(self.plane))
-
-    def output(self, robot, q):
-        p = _end_effector(robot, q)
-        return ca.vertcat(*[p[i] for i in _plane(self.plane)])
-
     def reference(self, t):
         s = _smooth_step((t - self.t0) / self.duration, self.law)
         a, b = np.asarray(self.start, float), np.asarray(self.end, float)
@@ -138,7 +135,7 @@ class Line(Task):
 
 
 @dataclass(frozen=True)
-class Spline(Task):
+class Spline(_PointTask):
     """End effector through waypoints: quintic B-spline of ``points`` (K × 2 or 3, m) at
     ``times`` (s), held at the ends. ``Spline.from_csv(path, columns, time="t")`` reads
     sampled points."""
@@ -158,23 +155,8 @@ class Spline(Task):
 
     @classmethod
     def from_csv(cls, path, columns, time="t", plane="xy"):
-        with open(path, newline="") as fh:
-            rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
-        head = [h.strip() for h in rows[0]]
-        for c in [time, *columns]:
-            if c not in head:
-                raise ConfigError(f"{path}: no column {c!r}; columns are {', '.join(head)}")
-        data = np.array([[float(x) for x in r] for r in rows[1:]])
-        return cls(tuple(data[:, head.index(time)]), tuple(map(tuple, data[:, [head.index(c) for c in columns]])),
-                   plane)
-
-    @property
-    def n(self):
-        return len(_plane(self.plane))
-
-    def output(self, robot, q):
-        p = _end_effector(robot, q)
-        return ca.vertcat(*[p[i] for i in _plane(self.plane)])
+        t, *cols = read_columns(path, [time, *columns], "spline csv")
+        return cls(tuple(t), tuple(map(tuple, np.column_stack(cols))), plane)
 
     def reference(self, t):
         tt = np.asarray(self.times, float)
