@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ModelError, SolverError
-from .inputs import time_function
+from .inputs import _CALLBACKS, time_function
 from .model.linalg import cholesky_solve
 from .trajectory import Trajectory
 
@@ -100,12 +100,9 @@ class _VectorCallback(ca.Callback):
         return [out]
 
 
-_KEEP = []
-
-
 def _vector_callback(fn, nu, t):
     cb = _VectorCallback(fn, nu)
-    _KEEP.append(cb)
+    _CALLBACKS.append(cb)          # CasADi callbacks must outlive the graphs that call them
     out = cb(t)
     return [out[i] for i in range(nu)]
 
