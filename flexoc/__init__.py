@@ -12,9 +12,10 @@ from .model.robot import Robot
 from .ocp import OCP, solve_ocp
 from .robot_io import load_robot
 from .simulate import simulate
+from .sweeps import sweep
 from .trajectory import Trajectory
 
 __version__ = "0.1.0"
 
 __all__ = ["OCP", "ConfigError", "FlexocError", "ModelError", "Robot", "SolverError", "Trajectory",
-           "inverse_dynamics", "load_problem", "load_robot", "simulate", "solve_ocp", "tasks", "__version__"]
+           "inverse_dynamics", "load_problem", "load_robot", "simulate", "solve_ocp", "sweep", "tasks", "__version__"]

@@ -42,7 +42,14 @@ def cmd_check(args) -> int:
         try:
             if _is_problem(path):
                 prob = load_problem(path)
-                if hasattr(prob, "cases"):
+                if getattr(prob, "sweep", None) is not None:
+                    from .sweeps import load_sweep
+
+                    plan = load_sweep(path)
+                    what = (f"sweep ({plan.spec.method}) of {len(plan.cases)} cases over {', '.join(plan.paths)}; "
+                            f"parametric: {', '.join(plan.parametric) or 'none'}; metrics: "
+                            + ", ".join(f"{n} ({u})" for n, u in plan.metrics))
+                elif hasattr(prob, "cases"):
                     what = f"{len(prob.cases)} case(s): " + ", ".join(c.name for c in prob.cases)
                 else:
                     what = f"robot {prob.robot_spec.name!r}"
@@ -128,6 +135,21 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweeps import load_sweep, run_sweep
+
+    print(f"flexoc sweep {args.problem}")
+    plan = load_sweep(args.problem, overrides=_parse_sets(args.set))
+    out = args.out or Path("out") / plan.name
+    result = run_sweep(plan, out, workers=args.workers, scheduler=args.scheduler, resume=not args.fresh,
+                       retry_failed=args.retry_failed, progress=not args.quiet)
+    bad = result.counts["failed"] + result.counts["invalid"]
+    if bad:
+        print(f"{bad} of {len(plan.cases)} cases did not give results; see the status and message columns of "
+              f"{out / 'sweep.csv'}", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="flexoc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -139,6 +161,22 @@ def build_parser() -> argparse.ArgumentParser:
                         "case (joints.1.stiffness=200); repeatable")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("sweep", help="run a problem's parameter sweep (on Dask): one table row per case, figures; "
+                                     "resumable")
+    p.add_argument("problem", type=Path)
+    p.add_argument("--out", type=Path, default=None, help="output directory (default out/<problem name>)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None,
+                       help="worker processes of a local Dask cluster (default: one per core); 1 runs in this "
+                            "process without Dask")
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="submit to an existing Dask cluster (e.g. tcp://10.0.0.5:8786)")
+    p.add_argument("--fresh", action="store_true", help="start over instead of resuming from the table in --out")
+    p.add_argument("--retry-failed", action="store_true", help="when resuming, run the failed cases again")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a problem key or a robot value for every case; repeatable")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
     p = sub.add_parser("check", help="validate robot and problem files (exit 0 valid, 2 invalid)")
     p.add_argument("files", nargs="+", type=Path)
     p.set_defaults(func=cmd_check)

@@ -206,3 +206,61 @@ def ocp_figures(robot, traj, rigid_traj, runs, problem, out) -> list:
         ax.legend(fontsize=8)
         paths.append(_save(fig, out / fname))
     return paths
+
+
+def sweep_figures(plan, rows: dict, out) -> list:
+    """Figures of a sweep's metrics: a heat map per metric for a 2-D numeric grid, a curve
+    for one swept value, scatter plots against each value otherwise. Cases without a
+    value (failed, invalid, not settled) are grey cells or left out."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    out = Path(out)
+    ordered = [rows[k] for k in sorted(rows)]
+    axes = plan.spec.axes()
+    numeric = [p for p in plan.paths
+               if all(isinstance(r.get(p), (int, float)) and not isinstance(r.get(p), bool) for r in ordered)]
+    files = []
+    for name, unit in plan.metrics:
+        label = f"{name} ({unit})"
+        z = np.array([r.get(name) if isinstance(r.get(name), (int, float)) else np.nan for r in ordered], float)
+        if axes and len(axes) == 2 and len(numeric) == 2 and len(ordered) == len(plan.cases):
+            (px, (xs, fx)), (py, (ys, fy)) = axes.items()
+            grid = z.reshape(len(xs), len(ys)).T          # the first path varies slowest
+            fig, ax = plt.subplots(figsize=(6.5, 5), constrained_layout=True)
+            cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.8")
+            mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(grid), shading="nearest", cmap=cmap)
+            fig.colorbar(mesh, ax=ax, label=label)
+            ax.set_xscale("log" if fx == "log" else "linear")
+            ax.set_yscale("log" if fy == "log" else "linear")
+            ax.set_xlabel(px)
+            ax.set_ylabel(py)
+            missing = int(np.isnan(grid).sum())
+            note = f" — grey: no value ({missing} cases)" if missing else ""
+            ax.set_title(f"{plan.name}: {name}{note}", fontsize=9)
+        elif len(numeric) == 1 and len(plan.paths) == 1:
+            x = np.array([r[numeric[0]] for r in ordered], float)
+            fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+            ax.plot(x, z, "o-", ms=3)
+            if axes and axes[numeric[0]][1] == "log":
+                ax.set_xscale("log")
+            ax.set_xlabel(numeric[0])
+            ax.set_ylabel(label)
+            ax.set_title(f"{plan.name}: {name}", fontsize=9)
+            ax.grid(True, alpha=0.3)
+        elif numeric:
+            fig, axs = plt.subplots(1, len(numeric), figsize=(4 * len(numeric), 3.6), constrained_layout=True,
+                                    squeeze=False)
+            for ax, p in zip(axs[0], numeric):
+                ax.plot([r[p] for r in ordered], z, "o", ms=3)
+                ax.set_xlabel(p)
+                ax.grid(True, alpha=0.3)
+            axs[0][0].set_ylabel(label)
+            fig.suptitle(f"{plan.name}: {name}", fontsize=9)
+        else:
+            continue
+        files.append(_save(fig, out / f"sweep_{name}.png"))
+    return files

@@ -33,13 +33,15 @@ def initial_state(robot: Robot, q_named: dict, v_named: dict):
     return q, v
 
 
-def simulate_case(problem: Problem, case, *, progress: bool = False, robot: Robot | None = None) -> Trajectory:
-    """Simulate one case of a problem (on ``robot`` if already built from its spec)."""
+def simulate_case(problem: Problem, case, *, progress: bool = False, robot: Robot | None = None,
+                  p=None) -> Trajectory:
+    """Simulate one case of a problem (on ``robot`` if already built from its spec, with
+    parameter values ``p``, default the robot's)."""
     robot = robot or Robot(case.robot_spec)
     q0, v0 = initial_state(robot, case.q_init, case.v_init)
     s = problem.solver
     return simulate(robot, problem.t_final, torque=case.torque, prescribed=case.prescribed or None,
-                    q0=q0, v0=v0, dt_out=problem.dt_out, integrator=s["integrator"], rtol=s["rtol"],
+                    q0=q0, v0=v0, p=p, dt_out=problem.dt_out, integrator=s["integrator"], rtol=s["rtol"],
                     atol=s["atol"], max_step=s["max_step"], compiled=s["compiled"], progress=progress,
                     meta={"case": case.name, "label": case.label, "problem": problem.name},
                     base_dir=problem.base_dir)
@@ -77,6 +79,11 @@ def run_problem(source, *, out_dir=None, overrides=None, progress: bool = True, 
         return run_inverse_problem(problem, out, progress=progress, log=log)
     if isinstance(problem, OCPProblemSpec):
         return run_ocp_problem(problem, out, progress=progress, log=log)
+    if problem.sweep is not None:
+        from .errors import ConfigError
+
+        raise ConfigError(f"{problem.source} has a `sweep` section: run it with `flexoc sweep {problem.source}` "
+                          "(or flexoc.sweep(...) from Python)")
     robots = {case.name: Robot(case.robot_spec) for case in problem.cases}
     _check_plot_series(problem, robots)
     trajectories, summary = {}, {"problem": problem.name, "source": problem.source, "cases": {}, "files": []}

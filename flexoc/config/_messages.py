@@ -148,6 +148,8 @@ def _describe(error: Mapping[str, Any], unit: str | None) -> str:
         return error["msg"]
     if kind == "missing":
         return "required key is missing"
+    if kind == "value_error":         # a model validator's ValueError: its message says it all
+        return str(error["msg"]).removeprefix("Value error, ")
     if kind == "extra_forbidden":
         return f"unknown key {_path_tail(error['loc'])!r}"
     if kind in _EXPECTED:

@@ -36,6 +36,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from flexoc.config._messages import format_validation_error, issue
 from flexoc.config.robot import NonNegative, Positive, RobotSpec, _Input, _plain, _read_yaml, load_robot_spec
+from flexoc.config.sweep import SweepIn
 from flexoc.errors import ConfigError
 
 
@@ -122,9 +123,13 @@ class ProblemFileIn(_ProblemBase):
     cases: list[CaseIn] = Field(default_factory=lambda: [CaseIn(name="default")])
     plots: list[PlotIn] = Field(default_factory=list)
     outputs: OutputsIn = OutputsIn()
+    sweep: SweepIn | None = None
 
     @model_validator(mode="after")
     def _unique_cases(self) -> ProblemFileIn:
+        if self.sweep is not None and "cases" in self.model_fields_set:
+            raise ValueError("a problem with a `sweep` takes its cases from the sweep; remove `cases` (values "
+                             "shared by every case go in `set`)")
         names = [c.name for c in self.cases]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -321,6 +326,7 @@ class Problem:
     cases: tuple
     plots: tuple = field(default_factory=tuple)
     outputs: dict = field(default_factory=dict)
+    sweep: SweepIn | None = None
 
 
 def _merged(base: dict | None, extra: dict | None) -> dict:
@@ -383,7 +389,7 @@ def load_problem(source: str | os.PathLike | Mapping, *, overrides: Mapping | No
         cases.append(case)
     return Problem(prob.name, prob.kind, prob.description, file, base, prob.t_final, prob.dt_out,
                    prob.solver.model_dump(), tuple(cases), tuple(p.model_dump() for p in prob.plots),
-                   prob.outputs.model_dump())
+                   prob.outputs.model_dump(), prob.sweep)
 
 
 def _validated(model, data, file):
@@ -470,9 +476,14 @@ def _check_inputs(case: Case, file: str, base: Path, k: int) -> None:
 
 
 def _set(data: dict, keys: list, value: Any, file: str) -> None:
+    """Set a dotted key path; a numeric part matches an existing integer key (``torque.1.to``)."""
     node = data
-    for key in keys[:-1]:
+    for n, key in enumerate(keys):
         if not isinstance(node, dict):
-            raise ConfigError(f"{file}: cannot set {'.'.join(keys)}: {key!r} is not a mapping")
-        node = node.setdefault(key, {})
-    node[keys[-1]] = value
+            raise ConfigError(f"{file}: cannot set {'.'.join(keys)}: {'.'.join(keys[:n])} is not a mapping")
+        if isinstance(key, str) and key.isdigit() and int(key) in node:
+            key = int(key)
+        if n == len(keys) - 1:
+            node[key] = value
+        else:
+            node = node.setdefault(key, {})

@@ -83,6 +83,15 @@ def make_layout(spec, modals) -> Layout:
     return lay
 
 
+def parameter_value(spec, name: str) -> float:
+    """Value in ``spec`` of the parameter ``name`` (an entry of Robot.parameters)."""
+    if name in GRAVITY_NAMES:
+        return float(spec.gravity[GRAVITY_NAMES.index(name)])
+    kind, idx, key = name.split(".")
+    item = (spec.joints if kind == "joints" else spec.links)[int(idx) - 1]
+    return float(getattr(item, key))
+
+
 class Parameters:
     """Values of the chain that may be symbolic (see RobotSpec.parameters).
 
@@ -99,11 +108,7 @@ class Parameters:
         self.default = np.array([self._numeric(n) for n in names], dtype=float)
 
     def _numeric(self, name):
-        if name in GRAVITY_NAMES:
-            return float(self.spec.gravity[GRAVITY_NAMES.index(name)])
-        kind, idx, key = name.split(".")
-        item = (self.spec.joints if kind == "joints" else self.spec.links)[int(idx) - 1]
-        return float(getattr(item, key))
+        return parameter_value(self.spec, name)
 
     def value(self, name):
         if name in self.names:

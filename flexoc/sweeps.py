@@ -1,0 +1,618 @@
+"""Parameter sweeps: every case of a problem's ``sweep`` section, serially or on Dask.
+
+A sweep varies robot or problem values of one simulation problem (see
+:mod:`flexoc.config.sweep`), simulates every case, reduces each trajectory to metrics
+(:mod:`flexoc.metrics`) and writes one tidy table, one row per case::
+
+    case, <path>..., <metric>..., status, message, wall_time_s
+
+``status`` is ``ok``, ``failed`` (the integrator or the model failed; ``message`` says
+why, metrics are NaN) or ``invalid`` (the values give an invalid robot or problem).
+
+Execution. ``workers=1`` runs in this process; otherwise the cases go in batches to a
+Dask cluster: a ``dask.distributed.LocalCluster`` of ``workers`` processes (default one
+per core), or the scheduler at ``scheduler`` (its workers need flexoc installed and, for
+``trajectories``, the output folder on a shared file system). Each process builds the
+model once per structure and reuses it: swept values that can be symbolic parameters
+(stiffness, damping, rotor inertia, joint and tip masses, gravity) only change the
+parameter vector p of one (compiled) graph; other values (mode counts, lengths, joint
+types, problem values) build one model per distinct combination.
+
+Files (in ``out_dir``): ``sweep.csv`` (and ``sweep.parquet`` when pyarrow is installed),
+rewritten atomically after every batch, so a killed sweep leaves a valid table of the
+finished cases; ``sweep.json`` with the definition, its hash, the seed and package
+versions; ``trajectories/case_<n>.npz`` if asked; figures ``sweep_<metric>.png``. Run
+again with the same definition and the finished cases are skipped (``resume``).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import os
+import platform
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config.problem import Problem, load_problem
+from .config.sweep import SweepIn
+from .errors import ConfigError, SolverError
+from .trajectory import write_atomically
+
+ROBOT_ROOTS = ("joints", "links", "gravity", "foreshortening")
+STATUSES = ("ok", "failed", "invalid")
+TABLE, PARQUET, SIDECAR = "sweep.csv", "sweep.parquet", "sweep.json"
+
+
+# ============================================================== plan
+@dataclass(frozen=True)
+class SweepPlan:
+    """A validated sweep: the base problem, every case's values and the metrics.
+
+    ``cases[k]`` holds the values of case ``k + 1`` by path; ``parametric`` are the robot
+    paths that vary only the parameter vector p; ``seed`` the seed of random/LHS samples.
+    """
+
+    problem: Problem
+    spec: SweepIn
+    source: Any
+    overrides: dict
+    cases: tuple
+    paths: tuple
+    parametric: tuple
+    metrics: tuple            # (name, unit) per metric
+    metric_entries: tuple
+    seed: int | None
+    auto_seed: bool
+    fingerprint: str = ""
+    definition: dict = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.problem.name
+
+    def reseeded(self, seed: int) -> SweepPlan:
+        """The same plan with random/LHS samples drawn from ``seed``."""
+        return replace(self, seed=seed, auto_seed=False, cases=tuple(self.spec.expand(seed)),
+                       definition={**self.definition, "seed": seed})
+
+
+def load_sweep(source, *, sweep: Mapping | None = None, overrides: Mapping | None = None,
+               seed: int | None = None) -> SweepPlan:
+    """Read a simulation problem with a ``sweep`` section (or add ``sweep`` to it) and
+    check every swept value once: unknown paths, wrong types and invalid values are
+    reported here as :class:`ConfigError`, naming the file and the sweep key."""
+    over = dict(overrides or {})
+    if sweep is not None:
+        over["sweep"] = sweep.model_dump() if isinstance(sweep, SweepIn) else dict(sweep)
+    problem = load_problem(source, overrides=over)
+    file = problem.source
+    if not isinstance(problem, Problem):
+        raise ConfigError(f"{file}: sweeps run simulation problems (kind: simulate); this is kind {problem.kind}")
+    if problem.sweep is None:
+        raise ConfigError(f"{file}: no `sweep` section; add one (see flexoc.config.sweep) or pass sweep=...")
+    spec: SweepIn = problem.sweep
+    auto = spec.method in ("random", "lhs") and spec.seed is None and seed is None
+    if spec.method in ("random", "lhs"):
+        seed = spec.seed if spec.seed is not None else seed
+        if seed is None:
+            seed = int(np.random.SeedSequence().entropy % 2**32)
+    else:
+        seed = None
+    cases = spec.expand(seed)
+    paths = spec.paths()
+    base = problem.cases[0].robot_spec
+    where = f"invalid sweep in {file}"
+    parametric = []
+    for path in paths:
+        if path == "parameters" or path.split(".")[0] in ("sweep", "cases", "kind", "robot", "name"):
+            raise ConfigError(f"{where}: sweep path {path!r} cannot vary; sweep robot values (joints.<i>.<key>, "
+                              "links.<i>.<key>, gravity) or problem values (t_final, solver.rtol, torque.1.to, ...)")
+        if not _is_robot_path(path):
+            continue
+        try:
+            base.with_values({"parameters": list(dict.fromkeys([*base.parameters, path]))})
+            parametric.append(path)
+        except ConfigError:
+            pass                      # not a parameter form (or a rigid joint's): a structural value
+    # every distinct value of a grid or list, alone on the base problem; for samples, the
+    # ends of bounded distributions (an unbounded one's samples are checked case by case)
+    distinct = {}
+    if spec.method in ("grid", "list"):
+        for case in cases:
+            for path, value in case.items():
+                distinct.setdefault(path, {}).setdefault(json.dumps(value, sort_keys=True, default=str), value)
+    else:
+        for path, axis in spec.values.items():
+            if axis.form != "normal":
+                distinct[path] = dict(enumerate(getattr(axis, axis.form)))
+    for path, values in distinct.items():
+        for value in values.values():
+            try:
+                if _is_robot_path(path):
+                    base.with_values({path: value})
+                else:
+                    load_problem(source, overrides={**over, path: value})
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: sweep.values.{path} = {value!r} is not valid:\n{exc}") from None
+    from .metrics import default_metrics, make_metric
+    from .model.robot import Robot
+
+    robot = Robot(base)
+    entries = list(spec.metrics) or default_metrics(robot)
+    metrics = [make_metric(e, robot, where=f"{where}: sweep.metrics.{k}", base_dir=problem.base_dir)
+               for k, e in enumerate(entries, start=1)]
+    names = [m.name for m in metrics]
+    clash = sorted({n for n in names if names.count(n) > 1} | (set(names) & {*paths, "case", "status", "message"}))
+    if clash:
+        raise ConfigError(f"{where}: sweep.metrics: column name(s) {', '.join(clash)} repeat; give each a `name`")
+    definition = {"problem": file, "sweep": spec.model_dump(mode="json"), "overrides": _jsonable(overrides or {}),
+                  "seed": seed}
+    plan = SweepPlan(problem, spec, source if isinstance(source, Mapping) else os.path.abspath(source), over,
+                     tuple(cases), tuple(paths), tuple(parametric), tuple((m.name, m.unit) for m in metrics),
+                     tuple(_jsonable(entries)), seed, auto, definition=definition)
+    return replace(plan, fingerprint=_fingerprint(plan))
+
+
+def _is_robot_path(path: str) -> bool:
+    return path.split(".")[0] in ROBOT_ROOTS
+
+
+def _fingerprint(plan: SweepPlan) -> str:
+    """Hash of what decides the results: the problem and robot files' text, the overrides
+    and the sweep definition (without the seed of an auto-seeded sweep)."""
+    h = hashlib.sha256()
+    files = [] if isinstance(plan.source, Mapping) else [plan.source]
+    robot_file = plan.problem.cases[0].robot_spec.source
+    if robot_file and os.path.exists(robot_file):
+        files.append(robot_file)
+    for f in files:
+        h.update(Path(f).read_bytes())
+    if isinstance(plan.source, Mapping):
+        h.update(json.dumps(_jsonable(plan.source), sort_keys=True).encode())
+    d = dict(plan.definition)
+    if plan.auto_seed:
+        d.pop("seed", None)
+    h.update(json.dumps({**d, "problem": None, "overrides": _jsonable(plan.overrides)}, sort_keys=True,
+                        default=str).encode())
+    return h.hexdigest()[:16]
+
+
+def _jsonable(x):
+    if isinstance(x, Mapping):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return x
+
+
+# ============================================================== one case (in a worker)
+class _Worker:
+    """What one process keeps between cases: the problem, and one model per structure."""
+
+    def __init__(self, payload):
+        self.payload = payload
+        self.problem = load_problem(payload["source"], overrides=payload["overrides"])
+        self.parametric = set(payload["parametric"])
+        self._problems = {"{}": self.problem}
+        self._models = {}
+
+    def _problem_for(self, values):
+        key = json.dumps(values, sort_keys=True, default=str)
+        if key not in self._problems:
+            self._problems[key] = load_problem(self.payload["source"],
+                                               overrides={**self.payload["overrides"], **values})
+        return self._problems[key]
+
+    def _model_for(self, problem, structural):
+        """(robot, metrics) of one structure: parametric paths become symbolic parameters."""
+        from .metrics import make_metric
+        from .model.robot import Robot
+
+        key = (id(problem), json.dumps(structural, sort_keys=True, default=str))
+        if key not in self._models:
+            base = problem.cases[0].robot_spec
+            params = list(dict.fromkeys([*base.parameters, *sorted(self.parametric)]))
+            robot = Robot(base.with_values({**structural, "parameters": params}))
+            metrics = [make_metric(e, robot, base_dir=problem.base_dir) for e in self.payload["metrics"]]
+            self._models[key] = (robot, metrics)
+        return self._models[key]
+
+    def run(self, case_id: int, values: dict) -> dict:
+        from .model.chain import parameter_value
+        from .problems import simulate_case
+
+        t0 = time.perf_counter()
+        names = self.payload["metric_names"]
+        row = {"case": case_id, **values, **{n: math.nan for n in names}, "status": "ok", "message": ""}
+        robot_vals = {k: v for k, v in values.items() if _is_robot_path(k)}
+        prob_vals = {k: v for k, v in values.items() if not _is_robot_path(k)}
+        try:
+            problem = self._problem_for(prob_vals)
+            case = problem.cases[0]
+            spec = case.robot_spec.with_values(robot_vals) if robot_vals else case.robot_spec
+        except ConfigError as exc:
+            row.update(status="invalid", message=_one_line(exc))
+            return _timed(row, t0)
+        try:
+            structural = {k: v for k, v in robot_vals.items() if k not in self.parametric}
+            robot, metrics = self._model_for(problem, structural)
+            p = np.array([parameter_value(spec, n) for n in robot.parameters])
+            traj = simulate_case(problem, case, robot=robot, p=p)
+            if not traj.success:
+                row.update(status="failed", message=_one_line(traj.message))
+            else:
+                for m in metrics:
+                    row[m.name] = m(traj)
+            if self.payload.get("traj_dir"):
+                suffix = "" if traj.success else ".incomplete"
+                traj.to_npz(Path(self.payload["traj_dir"]) / f"case_{case_id:06d}{suffix}.npz")
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:            # a failing case is a result, not the end of the sweep
+            row.update(status="failed", message=_one_line(f"{type(exc).__name__}: {exc}"))
+        return _timed(row, t0)
+
+
+def _timed(row, t0):
+    row["wall_time_s"] = time.perf_counter() - t0
+    return row
+
+
+def _one_line(text) -> str:
+    return " | ".join(ln.strip() for ln in str(text).strip().splitlines() if ln.strip())[:1000]
+
+
+_WORKERS: dict[str, _Worker] = {}
+
+
+def _run_batch(payload: dict, batch: list) -> list:
+    """Run a batch of (case id, values) in this process (the Dask task)."""
+    key = json.dumps(payload, sort_keys=True, default=str)
+    if key not in _WORKERS:
+        _WORKERS[key] = _Worker(payload)
+    worker = _WORKERS[key]
+    return [worker.run(cid, values) for cid, values in batch]
+
+
+# ============================================================== the table
+def _columns(plan: SweepPlan) -> list[str]:
+    return ["case", *plan.paths, *(n for n, _ in plan.metrics), "status", "message", "wall_time_s"]
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, (list, tuple, dict)):
+        return json.dumps(v)
+    return str(v)
+
+
+def _parse(text: str, column: str):
+    if column in ("status", "message"):
+        return text
+    if text == "":
+        return None
+    if column == "case":
+        return int(text)
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def write_table(rows: Mapping[int, dict], columns: list[str], out: Path) -> list[Path]:
+    """Write the rows (by case id, sorted) as CSV, and Parquet if pyarrow is installed,
+    each atomically."""
+    ordered = [rows[k] for k in sorted(rows)]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in ordered:
+        w.writerow([_cell(r.get(c)) for c in columns])
+    files = [write_atomically(out / TABLE, buf.getvalue())]
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return files
+    data = {}
+    for c in columns:
+        col = [r.get(c) for r in ordered]
+        try:
+            data[c] = pa.array(col)
+        except (pa.ArrowInvalid, pa.ArrowTypeError):      # mixed kinds of values: as text
+            data[c] = pa.array([None if v is None else _cell(v) for v in col])
+    sink = pa.BufferOutputStream()
+    pq.write_table(pa.table(data), sink)
+    files.append(write_atomically(out / PARQUET, sink.getvalue().to_pybytes()))
+    return files
+
+
+def read_table(path: Path) -> tuple[list[str], dict[int, dict]]:
+    """(columns, rows by case id) of a sweep table written by :func:`write_table`."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        columns = next(reader)
+        rows = {}
+        for cells in reader:
+            row = {c: _parse(x, c) for c, x in zip(columns, cells)}
+            rows[row["case"]] = row
+    return columns, rows
+
+
+def as_table(rows: Mapping[int, dict], columns: list[str]):
+    """The rows as a pandas DataFrame when pandas is installed, else a dict of arrays."""
+    ordered = [rows[k] for k in sorted(rows)]
+    data = {}
+    for c in columns:
+        col = [r.get(c) for r in ordered]
+        numeric = all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in col)
+        data[c] = np.array([np.nan if v is None else v for v in col], dtype=float) if numeric and c != "case" \
+            else np.array(col, dtype=int if c == "case" else object)
+    try:
+        import pandas as pd
+    except ImportError:
+        return data
+    return pd.DataFrame(data)
+
+
+def _versions() -> dict:
+    from importlib import metadata
+
+    out = {"python": sys.version.split()[0], "platform": platform.platform()}
+    for pkg in ("flexoc", "casadi", "numpy", "scipy", "dask", "distributed", "pyarrow", "pandas"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+# ============================================================== running
+@dataclass
+class SweepResult:
+    """Outcome of :func:`run_sweep` (cf. scipy's ``OdeResult``).
+
+    ``table`` is a DataFrame (pandas installed) or a dict of arrays, one row per case;
+    ``counts`` the number of cases per status; ``ran`` how many ran now (the others came
+    from a previous run of the same sweep); ``files`` what was written.
+    """
+
+    plan: SweepPlan
+    table: Any
+    counts: dict
+    ran: int
+    out_dir: Path | None
+    files: list = field(default_factory=list)
+    wall_time: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.counts.get("ok", 0) == len(self.plan.cases)
+
+
+def default_workers() -> int:
+    """One worker per core available to this process."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def run_sweep(plan: SweepPlan, out_dir=None, *, workers: int | None = None, scheduler: str | None = None,
+              resume: bool = True, retry_failed: bool = False, progress: bool = True, log=print) -> SweepResult:
+    """Run every case of ``plan`` not already in ``out_dir``'s table; see the module docstring.
+
+    ``out_dir`` None keeps everything in memory (no files, nothing to resume).
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ConfigError(f"workers: found {workers!r}; expected a whole number >= 1")
+    if scheduler is not None and workers is not None:
+        raise ConfigError("give either workers (a local cluster of that many processes) or scheduler (an "
+                          "existing Dask cluster), not both")
+    wall = time.perf_counter()
+    out = Path(out_dir) if out_dir is not None else None
+    columns = _columns(plan)
+    rows: dict[int, dict] = {}
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        plan, rows = _resume(plan, out, columns, resume, log)
+        if retry_failed:
+            rows = {k: r for k, r in rows.items() if r.get("status") == "ok"}
+    pending = [(k + 1, values) for k, values in enumerate(plan.cases) if k + 1 not in rows]
+    files = []
+    if out is not None:
+        _write_sidecar(plan, out, rows, state="running", workers=workers, scheduler=scheduler)
+    traj_dir = None
+    if plan.spec.trajectories and out is not None:
+        traj_dir = out / "trajectories"
+        traj_dir.mkdir(exist_ok=True)
+    payload = {"source": plan.source, "overrides": plan.overrides, "parametric": list(plan.parametric),
+               "metrics": list(plan.metric_entries), "metric_names": [n for n, _ in plan.metrics],
+               "traj_dir": os.fspath(traj_dir) if traj_dir else None}
+    size = plan.spec.batch
+    batches = [pending[i:i + size] for i in range(0, len(pending), size)]
+    n_workers = 1 if (scheduler is None and workers == 1) else (workers or default_workers())
+    where = f"Dask scheduler {scheduler}" if scheduler else ("this process" if n_workers == 1 and scheduler is None
+                                                              else f"a local Dask cluster of {n_workers} workers")
+    if batches:
+        log(f"sweep {plan.name}: {len(plan.cases)} cases ({len(rows)} already done), {len(pending)} to run "
+            f"in {len(batches)} batches on {where}")
+    else:
+        log(f"sweep {plan.name}: all {len(plan.cases)} cases are already in the table")
+    bar = _bar(len(pending), progress, plan.name)
+
+    def done(batch_rows):
+        for r in batch_rows:
+            rows[r["case"]] = r
+        if out is not None:
+            write_table(rows, columns, out)
+        bar.update(len(batch_rows))
+
+    try:
+        if batches:
+            if scheduler is None and n_workers == 1:
+                for batch in batches:
+                    done(_run_batch(payload, batch))
+            else:
+                _run_on_dask(payload, batches, n_workers if scheduler is None else None, scheduler, done)
+    except KeyboardInterrupt:
+        bar.close()
+        if out is not None:
+            _write_sidecar(plan, out, rows, state="interrupted", workers=workers, scheduler=scheduler)
+            log(f"interrupted: {len(rows)} of {len(plan.cases)} cases are in {out / TABLE}; run the same "
+                "command again to resume")
+        raise
+    bar.close()
+    counts = {s: sum(1 for r in rows.values() if r.get("status") == s) for s in STATUSES}
+    if out is not None:
+        files = write_table(rows, columns, out)
+        files.append(_write_sidecar(plan, out, rows, state="complete", workers=workers, scheduler=scheduler))
+        if plan.spec.plots:
+            from .plotting import sweep_figures
+
+            figs = sweep_figures(plan, rows, out)
+            files += figs
+            for f in figs:
+                log(f"  figure {f}")
+        log(f"  table {out / TABLE}")
+    log(f"  {counts['ok']} ok, {counts['failed']} failed, {counts['invalid']} invalid "
+        f"({time.perf_counter() - wall:.1f} s)")
+    return SweepResult(plan, as_table(rows, columns), counts, len(pending), out, files,
+                       time.perf_counter() - wall)
+
+
+def _resume(plan: SweepPlan, out: Path, columns: list, resume: bool, log):
+    """(plan, rows already done) from the table in ``out``; a table of another sweep is an error."""
+    table, side = out / TABLE, out / SIDECAR
+    if not resume or not table.exists():
+        return plan, {}
+    try:
+        meta = json.loads(side.read_text())
+    except (OSError, ValueError):
+        raise ConfigError(f"{table} exists but its {SIDECAR} is missing or unreadable, so it cannot be "
+                          "checked against this sweep; pass --fresh (resume=False) to start over, or "
+                          "choose another --out") from None
+    if meta.get("fingerprint") != plan.fingerprint:
+        raise ConfigError(f"{table} was written by a different sweep (fingerprint {meta.get('fingerprint')} vs "
+                          f"{plan.fingerprint}: the problem, robot or sweep definition changed); pass --fresh "
+                          "(resume=False) to start over, or choose another --out")
+    if plan.auto_seed and meta.get("seed") is not None:
+        plan = plan.reseeded(int(meta["seed"]))
+        log(f"  resuming with the recorded seed {plan.seed}")
+    found, rows = read_table(table)
+    if found != columns:
+        raise ConfigError(f"{table} has columns {found}; this sweep writes {columns}; pass --fresh to start over")
+    return plan, rows
+
+
+def _write_sidecar(plan, out, rows, *, state, workers, scheduler) -> Path:
+    counts = {s: sum(1 for r in rows.values() if r.get("status") == s) for s in STATUSES}
+    meta = {"problem": plan.problem.name, "source": plan.problem.source, "state": state,
+            "fingerprint": plan.fingerprint, "seed": plan.seed, "cases": len(plan.cases), "done": len(rows),
+            "counts": counts, "paths": list(plan.paths), "parametric": list(plan.parametric),
+            "metrics": [{"name": n, "unit": u} for n, u in plan.metrics], "definition": plan.definition,
+            "execution": {"workers": workers, "scheduler": scheduler}, "versions": _versions(),
+            "updated": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    return write_atomically(out / SIDECAR, json.dumps(meta, indent=2, default=str))
+
+
+def _bar(total, enabled, name):
+    class _Null:
+        def update(self, n):
+            pass
+
+        def close(self):
+            pass
+
+    if not enabled or not total:
+        return _Null()
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=f"sweep {name}", unit="case", leave=False)
+
+
+def _run_on_dask(payload, batches, n_workers, scheduler, done):
+    """Submit the batches to Dask and hand each finished batch's rows to ``done``."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        try:
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+        except RuntimeError as exc:
+            raise SolverError(
+                f"could not start a local Dask cluster of {n_workers} worker processes: {exc}. If flexoc.sweep "
+                "is called at the top level of a script, put the call under `if __name__ == \"__main__\":` "
+                "(Dask's worker processes import the script again); or run with workers=1 (--workers 1)"
+            ) from None
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except OSError as exc:
+            raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}; start one "
+                              "(`dask scheduler` and `dask worker ADDRESS`) or use --workers N") from None
+    try:
+        futures = {client.submit(_run_batch, payload, batch, pure=False): batch for batch in batches}
+        for fut in as_completed(futures):
+            try:
+                rows = fut.result()
+            except Exception as exc:          # the worker died (memory, a crash): the batch failed
+                rows = [{"case": cid, **values, "status": "failed", "wall_time_s": math.nan,
+                         "message": _one_line(f"worker lost: {type(exc).__name__}: {exc}")}
+                        for cid, values in futures[fut]]
+            done(rows)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def sweep(source, *, sweep: Mapping | None = None, out_dir=None, workers: int | None = None,
+          scheduler: str | None = None, resume: bool = True, progress: bool = True, overrides=None, log=None):
+    """Run a parameter sweep and return its table.
+
+    Parameters
+    ----------
+    source : a simulation problem file (or dict) with a ``sweep`` section.
+    sweep : the sweep section, given here instead of (or replacing) the file's.
+    out_dir : folder for the table, sidecar, figures (and resume); None: in memory only.
+    workers : processes of a local Dask cluster (default: one per core); 1 runs here.
+    scheduler : address of an existing Dask scheduler instead.
+
+    Returns
+    -------
+    A pandas DataFrame (pandas installed) or a dict of numpy arrays: one row per case,
+    columns ``case``, the swept paths, the metrics, ``status``, ``message``, ``wall_time_s``.
+    """
+    plan = load_sweep(source, sweep=sweep, overrides=overrides)
+    result = run_sweep(plan, out_dir, workers=workers, scheduler=scheduler, resume=resume, progress=progress,
+                       log=log or (lambda *a, **k: None))
+    return result.table
+
+
+__all__ = ["sweep", "load_sweep", "run_sweep", "SweepPlan", "SweepResult", "read_table", "write_table"]

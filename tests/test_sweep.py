@@ -1,0 +1,284 @@
+"""Parameter sweeps: the same numbers serially, on Dask and after a kill; failures recorded;
+bad specs reported; the metrics against closed forms.
+
+The physics check runs a stiffness × damping sweep of a flexible joint driving a rigid link,
+whose joint deflection e = q_motor − q_link obeys the linear two-inertia equation
+
+    ë + c (1/B + 1/J) ė + k (1/B + 1/J) e = τ(t) / B,    B = n² J_r,  J = m L² / 3,
+
+solved here independently of flexoc, by scipy's DOP853 at tolerance 1e-12.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import flexoc
+from flexoc.config.sweep import SweepIn
+from flexoc.errors import ConfigError
+from flexoc.metrics import settling_time
+from flexoc.sweeps import STATUSES, load_sweep, read_table, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+SINGLE_LINK = ROOT / "configs" / "paper_single_link.yaml"
+K, N_GEAR, JR, M, L = 80.0, 10.0, 7.0e-3, 1.2, 0.9
+
+
+def problem_file(tmp_path, sweep, *, t_final=1.0, robot=SINGLE_LINK, torque="sin(pi*t)", name="tiny_sweep",
+                 rtol=1e-8):
+    """A simulation problem with a sweep section, written to tmp_path."""
+    data = {"kind": "simulate", "name": name, "robot": str(robot), "t_final": t_final, "dt_out": 0.01,
+            "solver": {"rtol": rtol, "atol": rtol * 1e-2}, "torque": {1: {"expression": torque, "from": 0, "to": 2}},
+            "sweep": sweep}
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+GRID = {"values": {"joints.1.stiffness": {"log": [20, 200], "num": 2}, "joints.1.damping": {"lin": [0, 1], "num": 2}},
+        "metrics": ["peak_joint_deflection", "peak_tip_deflection", {"metric": "final", "signal": "q1_link"}],
+        "batch": 1}
+METRICS = ["peak_joint1_deflection", "peak_tip1_deflection", "final_q1_link"]
+
+
+def metric_array(table, names=METRICS):
+    return np.column_stack([np.asarray(table[n], dtype=float) for n in names])
+
+
+# ------------------------------------------------------------------ execution
+def test_dask_gives_the_serial_numbers(tmp_path):
+    plan = load_sweep(problem_file(tmp_path, GRID))
+    assert plan.parametric == ("joints.1.stiffness", "joints.1.damping")
+    serial = run_sweep(plan, None, workers=1, progress=False, log=lambda *a: None)
+    dask = run_sweep(plan, tmp_path / "dask", workers=2, progress=False, log=lambda *a: None)
+    assert serial.counts["ok"] == dask.counts["ok"] == 4
+    assert np.abs(metric_array(serial.table) - metric_array(dask.table)).max() <= 1e-12
+    # the cases come in the grid's order: first path slowest
+    assert list(dask.table["joints.1.stiffness"]) == [20.0, 20.0, 200.0, 200.0]
+    assert list(dask.table["joints.1.damping"]) == [0.0, 1.0, 0.0, 1.0]
+
+
+def test_one_parametric_graph_gives_the_numbers_of_a_model_built_per_case(tmp_path):
+    """p only changes values in one graph: a robot built with the values as constants and
+    simulated directly agrees to the integrator's tolerance."""
+    plan = load_sweep(problem_file(tmp_path, GRID))
+    table = run_sweep(plan, None, workers=1, progress=False, log=lambda *a: None).table
+    for i in range(4):
+        k, c = table["joints.1.stiffness"][i], table["joints.1.damping"][i]
+        robot = flexoc.load_robot(SINGLE_LINK, overrides={"joints.1.stiffness": k, "joints.1.damping": c})
+        traj = flexoc.simulate(robot, 1.0, torque={1: {"expression": "sin(pi*t)", "from": 0, "to": 2}})
+        peak = np.abs(traj.joint_deflection(1)).max()
+        # rtol 1e-8 per step, accumulated over ~10^3 steps
+        assert table["peak_joint1_deflection"][i] == pytest.approx(peak, rel=1e-6)
+
+
+def test_two_inertia_deflection_matches_the_closed_form_equation(tmp_path):
+    from scipy.integrate import solve_ivp
+
+    robot = tmp_path / "two_inertia.yaml"
+    robot.write_text(yaml.safe_dump({
+        "name": "two_inertia", "gravity": [0, 0, -9.81],
+        "joints": [{"type": "flexible", "axis": [0, 0, 1], "stiffness": K, "gear_ratio": N_GEAR,
+                    "rotor_inertia": JR}],
+        "links": [{"rigid": True, "length": L, "mass_per_length": M / L}]}))
+    sweep = {"values": {"joints.1.stiffness": [20.0, 80.0, 400.0], "joints.1.damping": [0.0, 0.5]},
+             "metrics": [{"metric": "peak_joint_deflection", "name": "peak"},
+                         {"metric": "final", "signal": "joint1_deflection", "name": "final"}]}
+    table = flexoc.sweep(problem_file(tmp_path, sweep, t_final=3.0, robot=robot, rtol=1e-10), workers=1,
+                         progress=False)
+    B, J = N_GEAR**2 * JR, M * L**2 / 3
+    grid = np.linspace(0, 3.0, 301)
+    for i in range(len(table["peak"])):
+        k, c = table["joints.1.stiffness"][i], table["joints.1.damping"][i]
+        s = 1 / B + 1 / J
+
+        def rhs(t, y, k=k, c=c, s=s):
+            tau = math.sin(math.pi * t) if t <= 2 else 0.0
+            return [y[1], tau / B - k * s * y[0] - c * s * y[1]]
+
+        ref = solve_ivp(rhs, (0, 3.0), [0.0, 0.0], t_eval=grid, method="DOP853", rtol=1e-12, atol=1e-14,
+                        max_step=0.01)
+        peak = np.abs(ref.y[0]).max()
+        # BDF's global error at rtol 1e-10 over the 20 cycles of the stiffest case: 1.4e-6
+        # of the amplitude (5e-5 at rtol 1e-8, so it is the integrator's, not the model's);
+        # the final value is judged against the amplitude, as it may sit near a zero crossing
+        assert table["peak"][i] == pytest.approx(peak, rel=1e-5)
+        assert table["final"][i] == pytest.approx(ref.y[0][-1], abs=1e-5 * peak)
+
+
+# ------------------------------------------------------------------ kill and resume
+def test_a_killed_sweep_resumes_without_losing_or_repeating_cases(tmp_path):
+    sweep = {"values": {"joints.1.stiffness": {"log": [20, 200], "num": 30}},
+             "metrics": ["peak_joint_deflection"], "batch": 1, "plots": False}
+    path = problem_file(tmp_path, sweep, t_final=1.0)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "flexoc.cli", "sweep", str(path), "--workers", "1", "--out",
+                             str(out), "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            cwd=ROOT, start_new_session=True)
+    table = out / "sweep.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if table.exists() and len(table.read_text().splitlines()) >= 1 + 4:
+            break
+        assert proc.poll() is None, proc.stderr.read().decode()
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    # the table is whole: a header and complete rows of finished cases
+    with open(table, newline="") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    assert 4 <= len(body) < 30, "the sweep was not interrupted part-way"
+    assert all(len(r) == len(header) and r[header.index("status")] in STATUSES for r in body)
+    _, before = read_table(table)
+
+    plan = load_sweep(path)
+    resumed = run_sweep(plan, out, workers=1, progress=False, log=lambda *a: None)
+    assert resumed.ran == 30 - len(before)
+    _, after = read_table(table)
+    assert sorted(after) == list(range(1, 31))
+    for case, row in before.items():              # finished cases were kept, not run again
+        assert after[case] == row
+    fresh = run_sweep(plan, None, workers=1, progress=False, log=lambda *a: None).table
+    assert np.array_equal(np.asarray(resumed.table["peak_joint1_deflection"], float),
+                          np.asarray(fresh["peak_joint1_deflection"], float))
+    # a third run has nothing left to do
+    assert run_sweep(plan, out, workers=1, progress=False, log=lambda *a: None).ran == 0
+
+
+def test_resuming_a_table_of_another_sweep_is_refused(tmp_path):
+    out = tmp_path / "out"
+    run_sweep(load_sweep(problem_file(tmp_path, GRID)), out, workers=1, progress=False, log=lambda *a: None)
+    changed = {**GRID, "values": {"joints.1.stiffness": [30.0, 40.0]}}
+    with pytest.raises(ConfigError, match="different sweep.*--fresh"):
+        run_sweep(load_sweep(problem_file(tmp_path, changed)), out, workers=1, progress=False, log=lambda *a: None)
+    fresh = run_sweep(load_sweep(problem_file(tmp_path, changed)), out, workers=1, resume=False, progress=False,
+                      log=lambda *a: None)
+    assert fresh.ran == 2
+
+
+# ------------------------------------------------------------------ failures
+def test_failed_and_invalid_cases_are_recorded_and_the_sweep_goes_on(tmp_path):
+    # the second torque is NaN after 0.5 s: IDAS fails there; the others are fine
+    sweep = {"method": "list", "cases": [{"torque.1.expression": "sin(pi*t)"},
+                                         {"torque.1.expression": "sqrt(0.5 - t)"},
+                                         {"torque.1.expression": "cos(pi*t)"}],
+             "metrics": ["peak_joint_deflection"]}
+    table = flexoc.sweep(problem_file(tmp_path, sweep), workers=1, progress=False)
+    assert list(table["status"]) == ["ok", "failed", "ok"]
+    assert "IDAS failed between t = 0.5 s" in table["message"][1]
+    assert math.isnan(table["peak_joint1_deflection"][1])
+    assert table["peak_joint1_deflection"][2] > 0
+
+    # normal samples of the stiffness may be negative: those cases are invalid, with the reason
+    sweep = {"method": "random", "samples": 6, "seed": 3, "values": {"joints.1.stiffness": {"normal": [10, 40]}},
+             "metrics": ["peak_joint_deflection"]}
+    table = flexoc.sweep(problem_file(tmp_path, sweep), workers=1, progress=False)
+    k = np.asarray(table["joints.1.stiffness"], float)
+    assert (k < 0).any() and (k > 0).any()
+    for ki, status, msg in zip(k, table["status"], table["message"]):
+        assert status == ("ok" if ki > 0 else "invalid")
+        if ki < 0:
+            assert "joints.1.stiffness: found" in msg and "expected a number > 0" in msg
+
+
+# ------------------------------------------------------------------ sampling
+def test_random_and_latin_hypercube_samples_are_reproducible_and_stratified(tmp_path):
+    values = {"joints.1.stiffness": {"loguniform": [10, 1000]}, "joints.1.damping": {"uniform": [0, 5]}}
+    lhs = SweepIn(method="lhs", samples=20, seed=7, values=values)
+    a, b = lhs.expand(7), lhs.expand(7)
+    assert a == b and a != lhs.expand(8)
+    # Latin hypercube: exactly one sample in each of the 20 equal-probability strata per path
+    u_k = (np.log([c["joints.1.stiffness"] for c in a]) - np.log(10)) / (np.log(1000) - np.log(10))
+    u_c = np.array([c["joints.1.damping"] for c in a]) / 5
+    for u in (u_k, u_c):
+        assert sorted(np.floor(u * 20).astype(int)) == list(range(20))
+    # without a seed one is drawn and recorded; resuming uses it again
+    path = problem_file(tmp_path, {"method": "random", "samples": 3, "values": values, "metrics": []})
+    plan = load_sweep(path)
+    assert plan.auto_seed and isinstance(plan.seed, int)
+    out = tmp_path / "out"
+    run_sweep(plan, out, workers=1, progress=False, log=lambda *a: None)
+    again = load_sweep(path)                      # draws another seed ...
+    result = run_sweep(again, out, workers=1, progress=False, log=lambda *a: None)
+    assert result.ran == 0 and result.plan.seed == plan.seed      # ... but resumes with the recorded one
+
+
+# ------------------------------------------------------------------ files
+def test_table_sidecar_parquet_and_figures(tmp_path):
+    pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "out"
+    result = run_sweep(load_sweep(problem_file(tmp_path, GRID)), out, workers=1, progress=False, log=lambda *a: None)
+    side = yaml.safe_load((out / "sweep.json").read_text())
+    assert side["state"] == "complete" and side["counts"]["ok"] == 4
+    assert {"flexoc", "casadi", "numpy", "dask"} <= set(side["versions"])
+    assert side["parametric"] == ["joints.1.stiffness", "joints.1.damping"]
+    pa_table = pq.read_table(out / "sweep.parquet").to_pydict()
+    assert pa_table["peak_joint1_deflection"] == list(result.table["peak_joint1_deflection"])
+    for name in METRICS:                     # a heat map per metric of the 2-D grid
+        assert (out / f"sweep_{name}.png").stat().st_size > 10_000
+
+
+def test_without_pandas_the_table_is_a_dict_of_arrays(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pandas", None)
+    table = flexoc.sweep(problem_file(tmp_path, GRID), workers=1, progress=False)
+    assert isinstance(table, dict) and table["peak_joint1_deflection"].shape == (4,)
+    assert table["case"].tolist() == [1, 2, 3, 4]
+
+
+# ------------------------------------------------------------------ bad specs
+@pytest.mark.parametrize("sweep, message", [
+    ({"values": {"joints.1.stifness": [10, 20]}}, "(?s)sweep.values.joints.1.stifness = 10.*did you mean 'stiffness'"),
+    ({"values": {"joints.2.stiffness": [10]}}, "joints has 1 entries"),
+    ({"values": {"joints.1.stiffness": []}}, "values.joints.1.stiffness: empty range"),
+    ({"values": {"joints.1.stiffness": {"lin": [5, 5], "num": 3}}}, "empty range: lin"),
+    ({"values": {"joints.1.stiffness": {"uniform": [5, 1]}}, "method": "random", "samples": 3}, "empty range"),
+    ({"values": {"joints.1.stiffness": ["stiff"]}}, "found 'stiff' \\(a string\\); expected a number"),
+    ({"values": {"joints.1.stiffness": 50}}, "found 50; expected a grid axis"),
+    ({"values": {"joints.1.stiffness": {"log": [10, 100]}}}, "needs num"),
+    ({"values": {"joints.1.stiffness": {"uniform": [1, 2]}}}, "needs method random or lhs"),
+    ({"values": {"joints.1.stiffness": {"uniform": [1, 2]}}, "method": "lhs"}, "needs `samples`"),
+    ({"values": {"joints.1.stiffness": [10]}, "metrics": ["settle"]}, "sweep.metrics.1.metric: found 'settle'"),
+    ({"values": {"joints.1.stiffness": [10]}, "metrics": [{"metric": "peak", "signal": "q9"}]}, "signal: found 'q9'"),
+    ({"values": {"joints.1.stiffness": [10]}, "metrics": [{"metric": "residual_vibration_rms"}]}, "needs after"),
+    ({"method": "list", "cases": [{"joints.1.stiffness": 10}, {"joints.1.damping": 1}]}, "same paths"),
+    ({"values": {"joints.1.stiffness": [10]}, "batch": 0}, "sweep.batch"),
+])
+def test_bad_sweep_specs_are_clear_errors(tmp_path, sweep, message):
+    path = problem_file(tmp_path, sweep)
+    with pytest.raises(ConfigError, match=message) as err:
+        load_sweep(path)
+    assert str(path) in str(err.value)
+
+
+def test_cli_runs_a_sweep_and_refuses_to_run_it_as_a_plain_problem(tmp_path, capsys):
+    from flexoc.cli import main
+
+    path = problem_file(tmp_path, GRID)
+    assert main(["sweep", str(path), "--workers", "1", "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    assert (tmp_path / "o" / "sweep.csv").exists()
+    assert main(["run", str(path)]) == 2
+    assert "flexoc sweep" in capsys.readouterr().err
+    assert main(["check", str(path)]) == 0
+    assert "sweep (grid) of 4 cases" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------ metrics
+def test_settling_time_of_an_exponential_is_ln50_over_the_rate():
+    t = np.linspace(0, 10, 100_001)
+    assert settling_time(t, np.exp(-2 * t), band=0.02) == pytest.approx(math.log(50) / 2, abs=1e-4)
+    assert math.isnan(settling_time(t, np.cos(t), band=0.02))          # still oscillating at the end
+    assert settling_time(t, np.zeros_like(t), band=0.02) == 0.0
