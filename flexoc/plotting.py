@@ -224,7 +224,8 @@ def sweep_figures(plan, rows: dict, out) -> list:
     numeric = [p for p in plan.paths
                if all(isinstance(r.get(p), (int, float)) and not isinstance(r.get(p), bool) for r in ordered)]
     files = []
-    for name, unit in plan.metrics:
+    kinds = [e if isinstance(e, str) else e.get("metric") for e in plan.metric_entries]
+    for (name, unit), kind in zip(plan.metrics, kinds):
         label = f"{name} ({unit})"
         z = np.array([r.get(name) if isinstance(r.get(name), (int, float)) else np.nan for r in ordered], float)
         if axes and len(axes) == 2 and len(numeric) == 2 and len(ordered) == len(plan.cases):
@@ -232,14 +233,24 @@ def sweep_figures(plan, rows: dict, out) -> list:
             grid = z.reshape(len(xs), len(ys)).T          # the first path varies slowest
             fig, ax = plt.subplots(figsize=(6.5, 5), constrained_layout=True)
             cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.8")
-            mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(grid), shading="nearest", cmap=cmap)
+            finite = grid[np.isfinite(grid)]
+            # values over more than two decades (deflections across a stiffness range): log colours
+            wide = finite.size and finite.min() > 0 and finite.max() > 100 * finite.min()
+            norm = matplotlib.colors.LogNorm(finite.min(), finite.max()) if wide else None
+            mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(grid), shading="nearest", cmap=cmap, norm=norm)
             fig.colorbar(mesh, ax=ax, label=label)
             ax.set_xscale("log" if fx == "log" else "linear")
             ax.set_yscale("log" if fy == "log" else "linear")
             ax.set_xlabel(px)
             ax.set_ylabel(py)
-            missing = int(np.isnan(grid).sum())
-            note = f" — grey: no value ({missing} cases)" if missing else ""
+            failed = sum(1 for r in ordered if r.get("status") != "ok")
+            unsettled = int(np.isnan(grid).sum()) - failed
+            notes = [f"{failed} failed/invalid"] if failed else []
+            if unsettled and kind == "settling_time":
+                notes.append(f"{unsettled} not settled by t = {plan.problem.t_final:g} s")
+            elif unsettled:
+                notes.append(f"{unsettled} without a value")
+            note = f"\ngrey: {', '.join(notes)}" if notes else ""
             ax.set_title(f"{plan.name}: {name}{note}", fontsize=9)
         elif len(numeric) == 1 and len(plan.paths) == 1:
             x = np.array([r[numeric[0]] for r in ordered], float)
