@@ -15,10 +15,12 @@ in one run, each on cases spread evenly over the 40 × 40 grid:
   where rebuilding the model per case costs little and the gain is small: the 20× comes
   from compiling once instead of per case.
 
-The compiled-code cache is pointed at a fresh folder first, so nothing is reused from
-earlier runs. Targets (issue 6): parametric ≥ 20× naive; 2 workers ≥ 1.7× 1 worker.
+Targets (issue 6): parametric ≥ 20× naive; 2 workers ≥ 1.7× 1 worker.
 
-Run:  python benchmarks/bench_sweep.py  [--naive 6] [--serial 80] [--dask 240]
+Every row starts from a fresh compiled-code folder and a fresh process cache, so each pays
+its compilations (one per case for naive, one per worker process otherwise).
+
+Run:  python benchmarks/bench_sweep.py  [--naive 6] [--serial 160] [--dask 1600]   (~4 min)
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ def naive(problem, cases, compiled):
     from flexoc.problems import simulate_case
 
     case0 = problem.cases[0]
+    fresh_cache()
     t = time.perf_counter()
     for values in cases:
         robot = Robot(case0.robot_spec.with_values(values))
@@ -56,10 +59,19 @@ def naive(problem, cases, compiled):
     return time.perf_counter() - t
 
 
+def fresh_cache():
+    """Nothing reused: a new compiled-code folder, no model kept by this process."""
+    import flexoc.sweeps
+
+    tempfile.tempdir = tempfile.mkdtemp(prefix="flexoc-bench-sweep-")
+    flexoc.sweeps._WORKERS.clear()
+
+
 def swept(plan, cases, workers, compiled):
-    """The sweep machinery on a subset of the cases (in memory)."""
+    """The sweep machinery on a subset of the cases (in memory), compilation included."""
     from flexoc.sweeps import run_sweep
 
+    fresh_cache()
     sub = replace(plan, cases=tuple(cases), overrides={**plan.overrides, "solver.compiled": compiled})
     t = time.perf_counter()
     res = run_sweep(sub, None, workers=workers, progress=False, log=lambda *a: None)
@@ -70,10 +82,9 @@ def swept(plan, cases, workers, compiled):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--naive", type=int, default=6, help="cases for the naive compiled row")
-    ap.add_argument("--serial", type=int, default=80, help="cases for the 1-worker rows")
-    ap.add_argument("--dask", type=int, default=240, help="cases for the 1- vs 2-worker comparison")
+    ap.add_argument("--serial", type=int, default=160, help="cases for the parametric 1-worker row")
+    ap.add_argument("--dask", type=int, default=1600, help="cases for the 1- vs 2-worker comparison (the whole map)")
     args = ap.parse_args()
-    tempfile.tempdir = tempfile.mkdtemp(prefix="flexoc-bench-sweep-")    # fresh compiled-code cache
     from flexoc.sweeps import load_sweep
 
     plan = load_sweep(PROBLEM)
