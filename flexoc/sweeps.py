@@ -51,6 +51,8 @@ from .trajectory import write_atomically
 ROBOT_ROOTS = ("joints", "links", "gravity", "foreshortening")
 STATUSES = ("ok", "failed", "invalid")
 TABLE, PARQUET, SIDECAR = "sweep.csv", "sweep.parquet", "sweep.json"
+#: how long to wait for an existing Dask scheduler (--scheduler) to answer
+SCHEDULER_TIMEOUT = "20s"
 
 
 # ============================================================== plan
@@ -572,7 +574,7 @@ def _run_on_dask(payload, batches, n_workers, scheduler, done):
         client = Client(cluster)
     else:
         try:
-            client = Client(scheduler, timeout="20s")
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         except OSError as exc:
             raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}; start one "
                               "(`dask scheduler` and `dask worker ADDRESS`) or use --workers N") from None

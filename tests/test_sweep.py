@@ -69,6 +69,47 @@ def test_dask_gives_the_serial_numbers(tmp_path):
     assert list(dask.table["joints.1.damping"]) == [0.0, 1.0, 0.0, 1.0]
 
 
+def test_an_existing_dask_cluster_gives_the_same_numbers(tmp_path):
+    from dask.distributed import LocalCluster
+
+    plan = load_sweep(problem_file(tmp_path, GRID))
+    serial = run_sweep(plan, None, workers=1, progress=False, log=lambda *a: None)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = run_sweep(plan, None, scheduler=cluster.scheduler_address, progress=False, log=lambda *a: None)
+    assert np.abs(metric_array(serial.table) - metric_array(remote.table)).max() <= 1e-12
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
+    import flexoc.sweeps
+
+    monkeypatch.setattr(flexoc.sweeps, "SCHEDULER_TIMEOUT", "1s")
+    plan = load_sweep(problem_file(tmp_path, GRID))
+    with pytest.raises(ConfigError, match="cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'"):
+        run_sweep(plan, None, scheduler="tcp://127.0.0.1:9", progress=False, log=lambda *a: None)
+    with pytest.raises(ConfigError, match="either workers .* or scheduler"):
+        run_sweep(plan, None, workers=2, scheduler="tcp://127.0.0.1:9", progress=False, log=lambda *a: None)
+
+
+def test_structural_values_build_one_model_each_and_parameters_share_it(tmp_path):
+    import flexoc.sweeps
+
+    sweep = {"values": {"links.1.modes.bending_y": [1, 2], "joints.1.stiffness": [20.0, 50.0, 80.0]},
+             "metrics": ["peak_tip_deflection"]}
+    plan = load_sweep(problem_file(tmp_path, sweep))
+    assert plan.parametric == ("joints.1.stiffness",)
+    flexoc.sweeps._WORKERS.clear()
+    table = run_sweep(plan, None, workers=1, progress=False, log=lambda *a: None).table
+    (worker,) = flexoc.sweeps._WORKERS.values()
+    assert len(worker._models) == 2                    # one per mode count, 3 stiffnesses each
+    for i in (1, 5):
+        values = {"links.1.modes.bending_y": int(table["links.1.modes.bending_y"][i]),
+                  "joints.1.stiffness": table["joints.1.stiffness"][i]}
+        robot = flexoc.load_robot(SINGLE_LINK, overrides=values)
+        traj = flexoc.simulate(robot, 1.0, torque={1: {"expression": "sin(pi*t)", "from": 0, "to": 2}})
+        peak = np.linalg.norm(traj.tip_deflection(1)[:, 1:], axis=1).max()
+        assert table["peak_tip1_deflection"][i] == pytest.approx(peak, rel=1e-6)
+
+
 def test_one_parametric_graph_gives_the_numbers_of_a_model_built_per_case(tmp_path):
     """p only changes values in one graph: a robot built with the values as constants and
     simulated directly agrees to the integrator's tolerance."""
@@ -155,6 +196,29 @@ def test_a_killed_sweep_resumes_without_losing_or_repeating_cases(tmp_path):
                           np.asarray(fresh["peak_joint1_deflection"], float))
     # a third run has nothing left to do
     assert run_sweep(plan, out, workers=1, progress=False, log=lambda *a: None).ran == 0
+
+
+def test_ctrl_c_stops_a_dask_sweep_cleanly_and_it_resumes(tmp_path):
+    sweep = {"values": {"joints.1.stiffness": {"log": [20, 200], "num": 40}},
+             "metrics": ["peak_joint_deflection"], "batch": 1, "plots": False}
+    path = problem_file(tmp_path, sweep, t_final=1.0)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "flexoc.cli", "sweep", str(path), "--workers", "2", "--out",
+                             str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    table = out / "sweep.csv"
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and not (table.exists() and len(table.read_text().splitlines()) >= 1 + 4):
+        assert proc.poll() is None, proc.stderr.read().decode()
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    text = b"".join(proc.communicate(timeout=120)).decode()
+    assert proc.returncode == 130, text
+    assert "run the same command again to resume" in text
+    _, before = read_table(table)
+    assert 4 <= len(before) < 40
+    assert yaml.safe_load((out / "sweep.json").read_text())["state"] == "interrupted"
+    resumed = run_sweep(load_sweep(path), out, workers=1, progress=False, log=lambda *a: None)
+    assert resumed.ran == 40 - len(before) and resumed.counts["ok"] == 40
 
 
 def test_resuming_a_table_of_another_sweep_is_refused(tmp_path):
