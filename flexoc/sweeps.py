@@ -451,7 +451,7 @@ def run_sweep(plan: SweepPlan, out_dir=None, *, workers: int | None = None, sche
         traj_dir.mkdir(exist_ok=True)
     payload = {"source": plan.source, "overrides": plan.overrides, "parametric": list(plan.parametric),
                "metrics": list(plan.metric_entries), "metric_names": [n for n, _ in plan.metrics],
-               "traj_dir": os.fspath(traj_dir) if traj_dir else None}
+               "traj_dir": os.path.abspath(traj_dir) if traj_dir else None}
     size = plan.spec.batch
     batches = [pending[i:i + size] for i in range(0, len(pending), size)]
     n_workers = 1 if (scheduler is None and workers == 1) else (workers or default_workers())

@@ -296,6 +296,16 @@ def test_table_sidecar_parquet_and_figures(tmp_path):
         assert (out / f"sweep_{name}.png").stat().st_size > 10_000
 
 
+def test_per_case_trajectories_are_written_on_request(tmp_path):
+    out = tmp_path / "out"
+    plan = load_sweep(problem_file(tmp_path, {**GRID, "trajectories": True, "plots": False}))
+    table = run_sweep(plan, out, workers=1, progress=False, log=lambda *a: None).table
+    for i, case in enumerate(table["case"]):
+        traj = flexoc.Trajectory.from_npz(out / "trajectories" / f"case_{case:06d}.npz")
+        deflection = traj.q[:, 0] - traj.q[:, 1]              # q1_motor - q1_link
+        assert np.abs(deflection).max() == table["peak_joint1_deflection"][i]
+
+
 def test_without_pandas_the_table_is_a_dict_of_arrays(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "pandas", None)
     table = flexoc.sweep(problem_file(tmp_path, GRID), workers=1, progress=False)
