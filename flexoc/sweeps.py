@@ -184,8 +184,10 @@ def _fingerprint(plan: SweepPlan) -> str:
     d = dict(plan.definition)
     if plan.auto_seed:
         d.pop("seed", None)
-    h.update(json.dumps({**d, "problem": None, "overrides": _jsonable(plan.overrides)}, sort_keys=True,
-                        default=str).encode())
+    # how the cases are batched and drawn does not change their numbers
+    d["sweep"] = {k: v for k, v in d["sweep"].items() if k not in ("batch", "plots")}
+    over = {k: v for k, v in plan.overrides.items() if k != "sweep" and not k.startswith("sweep.")}
+    h.update(json.dumps({**d, "problem": None, "overrides": _jsonable(over)}, sort_keys=True, default=str).encode())
     return h.hexdigest()[:16]
 
 

@@ -159,21 +159,25 @@ def test_two_inertia_deflection_matches_the_closed_form_equation(tmp_path):
 
 
 # ------------------------------------------------------------------ kill and resume
-def test_a_killed_sweep_resumes_without_losing_or_repeating_cases(tmp_path):
-    sweep = {"values": {"joints.1.stiffness": {"log": [20, 200], "num": 30}},
+def start_sweep_until(tmp_path, n_cases, workers, rows=4):
+    """A CLI sweep of n_cases 1-s cases in a subprocess, returned once ``rows`` are in its table."""
+    sweep = {"values": {"joints.1.stiffness": {"log": [20, 200], "num": n_cases}},
              "metrics": ["peak_joint_deflection"], "batch": 1, "plots": False}
     path = problem_file(tmp_path, sweep, t_final=1.0)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "flexoc.cli", "sweep", str(path), "--workers", "1", "--out",
-                             str(out), "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-m", "flexoc.cli", "sweep", str(path), "--workers", str(workers),
+                             "--out", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             cwd=ROOT, start_new_session=True)
     table = out / "sweep.csv"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if table.exists() and len(table.read_text().splitlines()) >= 1 + 4:
-            break
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and not (table.exists() and len(table.read_text().splitlines()) >= 1 + rows):
         assert proc.poll() is None, proc.stderr.read().decode()
         time.sleep(0.01)
+    return proc, path, out, table
+
+
+def test_a_killed_sweep_resumes_without_losing_or_repeating_cases(tmp_path):
+    proc, path, out, table = start_sweep_until(tmp_path, 30, workers=1)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     # the table is whole: a header and complete rows of finished cases
@@ -199,18 +203,8 @@ def test_a_killed_sweep_resumes_without_losing_or_repeating_cases(tmp_path):
 
 
 def test_ctrl_c_stops_a_dask_sweep_cleanly_and_it_resumes(tmp_path):
-    sweep = {"values": {"joints.1.stiffness": {"log": [20, 200], "num": 40}},
-             "metrics": ["peak_joint_deflection"], "batch": 1, "plots": False}
-    path = problem_file(tmp_path, sweep, t_final=1.0)
-    out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "flexoc.cli", "sweep", str(path), "--workers", "2", "--out",
-                             str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
-    table = out / "sweep.csv"
-    deadline = time.monotonic() + 180
-    while time.monotonic() < deadline and not (table.exists() and len(table.read_text().splitlines()) >= 1 + 4):
-        assert proc.poll() is None, proc.stderr.read().decode()
-        time.sleep(0.01)
-    proc.send_signal(signal.SIGINT)
+    proc, path, out, table = start_sweep_until(tmp_path, 40, workers=2)
+    proc.send_signal(signal.SIGINT)              # as Ctrl-C does, to the CLI process
     text = b"".join(proc.communicate(timeout=120)).decode()
     assert proc.returncode == 130, text
     assert "run the same command again to resume" in text
@@ -230,6 +224,10 @@ def test_resuming_a_table_of_another_sweep_is_refused(tmp_path):
     fresh = run_sweep(load_sweep(problem_file(tmp_path, changed)), out, workers=1, resume=False, progress=False,
                       log=lambda *a: None)
     assert fresh.ran == 2
+    # the batch size does not change the cases' numbers: resuming with another is fine
+    rebatched = run_sweep(load_sweep(problem_file(tmp_path, {**changed, "batch": 5})), out, workers=1,
+                          progress=False, log=lambda *a: None)
+    assert rebatched.ran == 0
 
 
 # ------------------------------------------------------------------ failures
