@@ -172,15 +172,15 @@ def _is_robot_path(path: str) -> bool:
 def _fingerprint(plan: SweepPlan) -> str:
     """Hash of what decides the results: the problem and robot files' text, the overrides
     and the sweep definition (without the seed of an auto-seeded sweep)."""
+    from .config.robot import _read_yaml
+
     h = hashlib.sha256()
-    files = [] if isinstance(plan.source, Mapping) else [plan.source]
+    data = dict(plan.source) if isinstance(plan.source, Mapping) else _read_yaml(Path(plan.source), "problem")
+    data.pop("sweep", None)                       # the sweep counts through its definition below
+    h.update(json.dumps(_jsonable(data), sort_keys=True, default=str).encode())
     robot_file = plan.problem.cases[0].robot_spec.source
     if robot_file and os.path.exists(robot_file):
-        files.append(robot_file)
-    for f in files:
-        h.update(Path(f).read_bytes())
-    if isinstance(plan.source, Mapping):
-        h.update(json.dumps(_jsonable(plan.source), sort_keys=True).encode())
+        h.update(Path(robot_file).read_bytes())
     d = dict(plan.definition)
     if plan.auto_seed:
         d.pop("seed", None)
