@@ -296,12 +296,17 @@ def test_table_sidecar_parquet_and_figures(tmp_path):
 
 def test_per_case_trajectories_are_written_on_request(tmp_path):
     out = tmp_path / "out"
-    plan = load_sweep(problem_file(tmp_path, {**GRID, "trajectories": True, "plots": False}))
+    hold = {"line": {"start": [1.8, 0.0], "end": [1.8, 0.0], "duration": 1.0}}     # stay at the tip's rest point
+    metrics = ["peak_joint_deflection", {"metric": "path_error", "task": hold}]
+    plan = load_sweep(problem_file(tmp_path, {**GRID, "metrics": metrics, "trajectories": True, "plots": False}))
     table = run_sweep(plan, out, workers=1, progress=False, log=lambda *a: None).table
+    robot = flexoc.load_robot(SINGLE_LINK)
     for i, case in enumerate(table["case"]):
         traj = flexoc.Trajectory.from_npz(out / "trajectories" / f"case_{case:06d}.npz")
         deflection = traj.q[:, 0] - traj.q[:, 1]              # q1_motor - q1_link
         assert np.abs(deflection).max() == table["peak_joint1_deflection"][i]
+        ee = np.array([robot.end_effector(q) for q in traj.q])
+        assert table["path_error"][i] == pytest.approx(np.hypot(ee[:, 0] - 1.8, ee[:, 1]).max(), rel=1e-12)
 
 
 def test_without_pandas_the_table_is_a_dict_of_arrays(tmp_path, monkeypatch):
