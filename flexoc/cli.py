@@ -1,4 +1,4 @@
-"""Command line: ``flexoc run | check | info | export`` — thin clients of the Python API.
+"""Command line: ``flexoc run | sweep | check | info | export`` — thin clients of the Python API.
 
 Exit codes: 0 success, 2 invalid input (the message names file, key and expectation),
 1 a numerical failure.
@@ -16,21 +16,27 @@ from .errors import ConfigError, ModelError, SolverError
 def _robot(path):
     from .robot_io import load_robot
 
-    if _is_problem(path):
+    data = _problem_data(path)
+    if data is not None:
+        run = "flexoc sweep" if "sweep" in data else "flexoc run"
         raise ConfigError(f"{path} is a problem file (it has a 'kind' key); this command takes a robot file, "
-                          "e.g. the one its 'robot' key names — or use: flexoc run " + str(path))
+                          f"e.g. the one its 'robot' key names — or use: {run} {path}")
     return load_robot(path)
 
 
-def _is_problem(path) -> bool:
-    """A problem file has a top-level ``kind``; a robot file has not."""
+def _problem_data(path) -> dict | None:
+    """The content of a problem file (it has a top-level ``kind``), else None."""
     import yaml
 
     try:
         data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError, UnicodeDecodeError):
-        return False          # the robot loader reports the error with file and line
-    return isinstance(data, dict) and "kind" in data
+        return None          # the robot loader reports the error with file and line
+    return data if isinstance(data, dict) and "kind" in data else None
+
+
+def _is_problem(path) -> bool:
+    return _problem_data(path) is not None
 
 
 def cmd_check(args) -> int:
@@ -138,8 +144,14 @@ def cmd_run(args) -> int:
 def cmd_sweep(args) -> int:
     from .sweeps import load_sweep, run_sweep
 
-    print(f"flexoc sweep {args.problem}")
+    print("flexoc " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["sweep"] else f"flexoc sweep {args.problem}")
     plan = load_sweep(args.problem, overrides=_parse_sets(args.set))
+    import signal
+
+    def terminate(signum, frame):            # a kill (SIGTERM) stops it like Ctrl-C: table and sidecar consistent
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, terminate)
     out = args.out or Path("out") / plan.name
     result = run_sweep(plan, out, workers=args.workers, scheduler=args.scheduler, resume=not args.fresh,
                        retry_failed=args.retry_failed, progress=not args.quiet)

@@ -11,10 +11,12 @@ metric                      value                                               
                             in the link's own frame
 ``settling_time``           first time after which ``signal`` (default               s
                             joint1_deflection) stays within ``band`` (0.02) × its
-                            peak |signal − target| of ``target`` (0); NaN if it has
-                            not settled by the end
-``residual_vibration_rms``  RMS of ``signal`` about its mean over t ≥ ``after`` (s,      signal's
-                            required), e.g. after the input ends
+                            peak |signal − target| of ``target`` (0); NaN unless it
+                            then stays there for ``hold`` before the end (a time in
+                            s, or a share of the horizon: default "10%")
+``residual_vibration_rms``  RMS of ``signal`` (default joint1_deflection) about its   signal's
+                            mean over t ≥ ``after`` (s, required), e.g. after the
+                            input ends
 ``max_torque``              max |τ_i| of joint ``joint`` (1)                         N·m
 ``path_error``              max distance of the end effector from ``task``'s         m
                             reference (a task as in inverse problems)
@@ -36,7 +38,7 @@ from .errors import ConfigError
 KINDS: dict[str, tuple[dict, str | None]] = {
     "peak_joint_deflection": ({"joint": 1}, "rad"),
     "peak_tip_deflection": ({"link": 1}, "m"),
-    "settling_time": ({"signal": "joint1_deflection", "band": 0.02, "target": 0.0}, "s"),
+    "settling_time": ({"signal": "joint1_deflection", "band": 0.02, "target": 0.0, "hold": "10%"}, "s"),
     "residual_vibration_rms": ({"signal": "joint1_deflection", "after": None}, None),
     "max_torque": ({"joint": 1}, "N·m"),
     "path_error": ({"task": None}, "m"),
@@ -59,16 +61,18 @@ class Metric:
         return float(self.fn(traj))
 
 
-def settling_time(t: np.ndarray, y: np.ndarray, band: float, target: float = 0.0) -> float:
-    """First time after which |y − target| ≤ band · max |y − target| for good (NaN if the
-    last sample is outside the band; 0 if y never leaves it)."""
+def settling_time(t: np.ndarray, y: np.ndarray, band: float, target: float = 0.0, hold: float = 0.0) -> float:
+    """First time after which |y − target| ≤ band · max |y − target| for good, provided y
+    then stays in the band for at least ``hold`` (s) before the end; NaN otherwise (an
+    oscillation merely crossing the band at the end has not settled); 0 if y never
+    leaves the band."""
     e = np.abs(np.asarray(y, dtype=float) - target)
     peak = float(e.max()) if e.size else 0.0
     if peak == 0.0:
         return 0.0
     outside = np.nonzero(e > band * peak)[0]
     last = int(outside[-1])
-    if last == len(t) - 1:
+    if last == len(t) - 1 or t[-1] - t[last + 1] < hold:
         return float("nan")
     return float(t[last + 1])
 
@@ -80,6 +84,12 @@ def _signal(robot, signal, where):
     probe = Trajectory(np.zeros(1), np.zeros((1, nq)), np.zeros((1, nq)), np.zeros((1, nq)),
                        np.zeros((1, robot.nu)), robot.coordinates, robot=robot)
     names = probe.columns()
+    try:
+        probe.column(signal)         # also takes q<i>_motor / q<i>_link for a rigid joint's q<i>
+    except (KeyError, TypeError):
+        pass
+    else:
+        return signal
     if signal not in names:
         import difflib
 
@@ -119,9 +129,10 @@ def _index(value, n, what, where, check=None):
     return value
 
 
-def make_metric(entry, robot, *, where: str = "metrics", base_dir=None) -> Metric:
+def make_metric(entry, robot, *, where: str = "metrics", base_dir=None, t_final: float | None = None) -> Metric:
     """A :class:`Metric` from a sweep's metric entry (a name or a mapping), checked
-    against the robot (joints and links exist, signals are series of its trajectories)."""
+    against the robot (joints and links exist, signals are series of its trajectories)
+    and the horizon ``t_final`` (s) of the problem (times within it)."""
     if isinstance(entry, str):
         entry = {"metric": entry}
     if not isinstance(entry, Mapping) or "metric" not in entry:
@@ -171,9 +182,25 @@ def make_metric(entry, robot, *, where: str = "metrics", base_dir=None) -> Metri
         unit = unit or signal_unit(robot, sig)
         if kind == "settling_time":
             band, target = _number(opts, "band", where, positive=True), _number(opts, "target", where)
-            fn = lambda tr: settling_time(tr.t, tr.column(sig), band, target)  # noqa: E731
+            hold = opts["hold"]
+            if isinstance(hold, str) and hold.endswith("%"):
+                try:
+                    frac = float(hold[:-1]) / 100
+                except ValueError:
+                    frac = -1.0
+                if not 0 <= frac < 1:
+                    raise ConfigError(f"{where}.hold: found {hold!r}; expected a time (s) or a percentage of the "
+                                      "horizon below 100%, e.g. '10%'")
+                hold = frac * t_final if t_final else 0.0
+            else:
+                hold = _number(opts, "hold", where)
+            _within(hold, t_final, where, "hold")
+
+            def fn(tr, sig=sig, band=band, target=target, hold=hold):
+                return settling_time(tr.t, tr.column(sig), band, target, hold)
         elif kind == "residual_vibration_rms":
             after = _number(opts, "after", where)
+            _within(after, t_final, where, "after")
 
             def fn(tr, sig=sig, after=after):
                 y = tr.column(sig)[tr.t >= after - 1e-12]
@@ -187,6 +214,12 @@ def make_metric(entry, robot, *, where: str = "metrics", base_dir=None) -> Metri
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{where}.name: found {name!r}; expected a column name")
     return Metric(name, kind, opts, unit, fn)
+
+
+def _within(time_s, t_final, where, key):
+    if t_final is not None and not 0 <= time_s < t_final:
+        raise ConfigError(f"{where}.{key}: found {time_s:g} s; expected a time from 0 to below the problem's "
+                          f"t_final = {t_final:g} s")
 
 
 def _number(opts, key, where, positive=False):

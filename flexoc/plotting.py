@@ -239,10 +239,10 @@ def sweep_figures(plan, rows: dict, out) -> list:
             norm = matplotlib.colors.LogNorm(finite.min(), finite.max()) if wide else None
             mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(grid), shading="nearest", cmap=cmap, norm=norm)
             fig.colorbar(mesh, ax=ax, label=label)
-            ax.set_xscale("log" if fx == "log" else "linear")
-            ax.set_yscale("log" if fy == "log" else "linear")
-            ax.set_xlabel(px)
-            ax.set_ylabel(py)
+            ax.set_xscale("log" if fx == "log" or _spans_decades(xs) else "linear")
+            ax.set_yscale("log" if fy == "log" or _spans_decades(ys) else "linear")
+            ax.set_xlabel(_path_label(px))
+            ax.set_ylabel(_path_label(py))
             failed = sum(1 for r in ordered if r.get("status") != "ok")
             unsettled = int(np.isnan(grid).sum()) - failed
             notes = [f"{failed} failed/invalid"] if failed else []
@@ -256,9 +256,11 @@ def sweep_figures(plan, rows: dict, out) -> list:
             x = np.array([r[numeric[0]] for r in ordered], float)
             fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
             ax.plot(x, z, "o-", ms=3)
-            if axes and axes[numeric[0]][1] == "log":
+            if (axes and axes[numeric[0]][1] == "log") or _spans_decades(x):
                 ax.set_xscale("log")
-            ax.set_xlabel(numeric[0])
+            if _spans_decades(z):
+                ax.set_yscale("log")
+            ax.set_xlabel(_path_label(numeric[0]))
             ax.set_ylabel(label)
             ax.set_title(f"{plan.name}: {name}", fontsize=9)
             ax.grid(True, alpha=0.3)
@@ -266,8 +268,11 @@ def sweep_figures(plan, rows: dict, out) -> list:
             fig, axs = plt.subplots(1, len(numeric), figsize=(4 * len(numeric), 3.6), constrained_layout=True,
                                     squeeze=False)
             for ax, p in zip(axs[0], numeric):
-                ax.plot([r[p] for r in ordered], z, "o", ms=3)
-                ax.set_xlabel(p)
+                x = np.array([r[p] for r in ordered], float)
+                ax.plot(x, z, "o", ms=3)
+                ax.set_xscale("log" if _spans_decades(x) else "linear")
+                ax.set_yscale("log" if _spans_decades(z) else "linear")
+                ax.set_xlabel(_path_label(p))
                 ax.grid(True, alpha=0.3)
             axs[0][0].set_ylabel(label)
             fig.suptitle(f"{plan.name}: {name}", fontsize=9)
@@ -275,3 +280,21 @@ def sweep_figures(plan, rows: dict, out) -> list:
             continue
         files.append(_save(fig, out / f"sweep_{name}.png"))
     return files
+
+
+def _spans_decades(values, decades: float = 2.0) -> bool:
+    """Positive values over more than ``decades`` decades: better seen on a log axis."""
+    import numpy as np
+
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return bool(v.size) and v.min() > 0 and v.max() > 10**decades * v.min()
+
+
+def _path_label(path: str) -> str:
+    """A swept path with its SI unit, e.g. 'joints.1.stiffness (N·m/rad)'."""
+    from .config.robot import UNITS
+
+    key = path.split(".")[-1]
+    unit = UNITS.get(key) or {"t_final": "s", "dt_out": "s", "max_step": "s", "to": "s", "from": "s"}.get(key)
+    return f"{path} ({unit})" if unit else path

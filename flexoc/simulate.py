@@ -335,6 +335,8 @@ def integrate_dae(dae, x0, consistent_z, grid, p, *, integrator="idas", rtol=1e-
             try:
                 res = F(**args)
             except RuntimeError as exc:
+                if "KeyboardInterrupt" in str(exc):     # Ctrl-C inside SUNDIALS comes back as a failure
+                    raise KeyboardInterrupt from None
                 success, status = False, -1
                 message = (f"{integrator.upper()} failed between t = {grid[b0]:.6g} s and t = {grid[b1]:.6g} s: "
                            f"{_short(exc)}. Try: tighter or looser rtol/atol (now {rtol:g}/{atol:g}), a max_step, "

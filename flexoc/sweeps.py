@@ -34,6 +34,7 @@ import json
 import math
 import os
 import platform
+import signal
 import sys
 import time
 from collections.abc import Mapping
@@ -126,33 +127,18 @@ def load_sweep(source, *, sweep: Mapping | None = None, overrides: Mapping | Non
             parametric.append(path)
         except ConfigError:
             pass                      # not a parameter form (or a rigid joint's): a structural value
-    # every distinct value of a grid or list, alone on the base problem; for samples, the
-    # ends of bounded distributions (an unbounded one's samples are checked case by case)
-    distinct = {}
-    if spec.method in ("grid", "list"):
-        for case in cases:
-            for path, value in case.items():
-                distinct.setdefault(path, {}).setdefault(json.dumps(value, sort_keys=True, default=str), value)
-    else:
-        for path, axis in spec.values.items():
-            if axis.form != "normal":
-                distinct[path] = dict(enumerate(getattr(axis, axis.form)))
-    for path, values in distinct.items():
-        for value in values.values():
-            try:
-                if _is_robot_path(path):
-                    base.with_values({path: value})
-                else:
-                    load_problem(source, overrides={**over, path: value})
-            except ConfigError as exc:
-                raise ConfigError(f"{where}: sweep.values.{path} = {value!r} is not valid:\n{exc}") from None
+    swept = [k for k in (overrides or {}) if k in paths]
+    if swept:
+        raise ConfigError(f"{where}: the override(s) {', '.join(swept)} (--set) set value(s) the sweep varies; "
+                          "remove the override or the path from sweep.values")
+    _check_cases(spec, cases, base, source, over, where)
     from .metrics import default_metrics, make_metric
     from .model.robot import Robot
 
     robot = Robot(base)
     entries = list(spec.metrics) or default_metrics(robot)
-    metrics = [make_metric(e, robot, where=f"{where}: sweep.metrics.{k}", base_dir=problem.base_dir)
-               for k, e in enumerate(entries, start=1)]
+    metrics = [make_metric(e, robot, where=f"{where}: sweep.metrics.{k}", base_dir=problem.base_dir,
+                           t_final=problem.t_final) for k, e in enumerate(entries, start=1)]
     names = [m.name for m in metrics]
     clash = sorted({n for n in names if names.count(n) > 1} | (set(names) & {*paths, "case", "status", "message"}))
     if clash:
@@ -163,6 +149,38 @@ def load_sweep(source, *, sweep: Mapping | None = None, overrides: Mapping | Non
                      tuple(cases), tuple(paths), tuple(parametric), tuple((m.name, m.unit) for m in metrics),
                      tuple(_jsonable(entries)), seed, auto, definition=definition)
     return replace(plan, fingerprint=_fingerprint(plan))
+
+
+def _check_cases(spec, cases, base, source, over, where):
+    """Every case of a grid or list, whole, on the base problem (so a list case may, e.g.,
+    make a joint rigid and drop its stiffness at once); for samples, the ends of bounded
+    distributions (an unbounded one's samples are checked case by case when run)."""
+    if spec.method in ("random", "lhs"):
+        for path, axis in spec.values.items():
+            for value in ([] if axis.form == "normal" else getattr(axis, axis.form)):
+                _check_case({path: value}, base, source, over, {}, f"{where}: sweep.values.{path} = {value!r}")
+        return
+    problems = {}
+    for k, case in enumerate(cases, start=1):
+        label = (f"sweep.cases.{k}" if spec.method == "list" else
+                 f"case {k} of the grid (" + ", ".join(f"{p} = {v!r}" for p, v in case.items()) + ")")
+        _check_case(case, base, source, over, problems, f"{where}: {label}")
+
+
+def _check_case(values, base, source, over, problems, label):
+    robot_vals = {p: v for p, v in values.items() if _is_robot_path(p)}
+    prob_vals = {p: v for p, v in values.items() if not _is_robot_path(p)}
+    try:
+        spec = base
+        if prob_vals:
+            key = json.dumps(prob_vals, sort_keys=True, default=str)
+            if key not in problems:
+                problems[key] = load_problem(source, overrides={**over, **prob_vals})
+            spec = problems[key].cases[0].robot_spec
+        if robot_vals:
+            spec.with_values(robot_vals)
+    except ConfigError as exc:
+        raise ConfigError(f"{label} is not valid:\n{exc}") from None
 
 
 def _is_robot_path(path: str) -> bool:
@@ -229,9 +247,19 @@ class _Worker:
         key = (id(problem), json.dumps(structural, sort_keys=True, default=str))
         if key not in self._models:
             base = problem.cases[0].robot_spec
-            params = list(dict.fromkeys([*base.parameters, *sorted(self.parametric)]))
-            robot = Robot(base.with_values({**structural, "parameters": params}))
-            metrics = [make_metric(e, robot, base_dir=problem.base_dir) for e in self.payload["metrics"]]
+            shaped = base.with_values(structural) if structural else base
+            params = list(base.parameters)
+            for path in sorted(self.parametric):     # those the structure still has (a rigid joint: no k)
+                if path in structural or path in params:
+                    continue
+                try:
+                    shaped.with_values({"parameters": [*params, path]})
+                    params.append(path)
+                except ConfigError:
+                    pass
+            robot = Robot(shaped.with_values({"parameters": params}))
+            metrics = [make_metric(e, robot, base_dir=problem.base_dir, t_final=problem.t_final)
+                       for e in self.payload["metrics"]]
             self._models[key] = (robot, metrics)
         return self._models[key]
 
@@ -252,7 +280,7 @@ class _Worker:
             row.update(status="invalid", message=_one_line(exc))
             return _timed(row, t0)
         try:
-            structural = {k: v for k, v in robot_vals.items() if k not in self.parametric}
+            structural = {k: v for k, v in robot_vals.items() if not (k in self.parametric and _numeric(v))}
             robot, metrics = self._model_for(problem, structural)
             p = np.array([parameter_value(spec, n) for n in robot.parameters])
             traj = simulate_case(problem, case, robot=robot, p=p)
@@ -267,8 +295,17 @@ class _Worker:
         except KeyboardInterrupt:
             raise
         except Exception as exc:            # a failing case is a result, not the end of the sweep
+            if "KeyboardInterrupt" in str(exc):          # Ctrl-C inside CasADi comes back as an error
+                raise KeyboardInterrupt from None
             row.update(status="failed", message=_one_line(f"{type(exc).__name__}: {exc}"))
         return _timed(row, t0)
+
+
+def _numeric(value) -> bool:
+    """A number, or a vector of numbers (gravity): a value a parameter can take."""
+    if isinstance(value, (list, tuple)):
+        return bool(value) and all(_numeric(v) for v in value)
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
 
 
 def _timed(row, t0):
@@ -318,6 +355,11 @@ def _parse(text: str, column: str):
         return None
     if column == "case":
         return int(text)
+    if text[:1] in "[{":                       # a vector value (gravity), written as JSON
+        try:
+            return json.loads(text)
+        except ValueError:
+            return text
     try:
         return float(text)
     except ValueError:
@@ -371,8 +413,14 @@ def as_table(rows: Mapping[int, dict], columns: list[str]):
     for c in columns:
         col = [r.get(c) for r in ordered]
         numeric = all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in col)
-        data[c] = np.array([np.nan if v is None else v for v in col], dtype=float) if numeric and c != "case" \
-            else np.array(col, dtype=int if c == "case" else object)
+        if c == "case":
+            data[c] = np.array(col, dtype=int)
+        elif numeric:
+            data[c] = np.array([np.nan if v is None else v for v in col], dtype=float)
+        else:                                 # text, or vectors kept whole (one object per row)
+            data[c] = np.empty(len(col), dtype=object)
+            for i, v in enumerate(col):
+                data[c][i] = v
     try:
         import pandas as pd
     except ImportError:
@@ -461,7 +509,7 @@ def run_sweep(plan: SweepPlan, out_dir=None, *, workers: int | None = None, sche
                                                               else f"a local Dask cluster of {n_workers} workers")
     if batches:
         log(f"sweep {plan.name}: {len(plan.cases)} cases ({len(rows)} already done), {len(pending)} to run "
-            f"in {len(batches)} batches on {where}")
+            f"in {len(batches)} batch{'es' if len(batches) != 1 else ''} on {where}")
     else:
         log(f"sweep {plan.name}: all {len(plan.cases)} cases are already in the table")
     bar = _bar(len(pending), progress, plan.name)
@@ -480,12 +528,14 @@ def run_sweep(plan: SweepPlan, out_dir=None, *, workers: int | None = None, sche
                     done(_run_batch(payload, batch))
             else:
                 _run_on_dask(payload, batches, n_workers if scheduler is None else None, scheduler, done)
-    except KeyboardInterrupt:
+    except BaseException as exc:
         bar.close()
         if out is not None:
-            _write_sidecar(plan, out, rows, state="interrupted", workers=workers, scheduler=scheduler)
-            log(f"interrupted: {len(rows)} of {len(plan.cases)} cases are in {out / TABLE}; run the same "
-                "command again to resume")
+            stopped = isinstance(exc, KeyboardInterrupt)
+            _write_sidecar(plan, out, rows, state="interrupted" if stopped else "failed", workers=workers,
+                           scheduler=scheduler)
+            log(f"{'interrupted' if stopped else 'stopped by an error'}: {len(rows)} of {len(plan.cases)} cases "
+                f"are in {out / TABLE}; run the same command again to resume")
         raise
     bar.close()
     counts = {s: sum(1 for r in rows.values() if r.get("status") == s) for s in STATUSES}
@@ -502,8 +552,10 @@ def run_sweep(plan: SweepPlan, out_dir=None, *, workers: int | None = None, sche
         log(f"  table {out / TABLE}")
     log(f"  {counts['ok']} ok, {counts['failed']} failed, {counts['invalid']} invalid "
         f"({time.perf_counter() - wall:.1f} s)")
-    return SweepResult(plan, as_table(rows, columns), counts, len(pending), out, files,
-                       time.perf_counter() - wall)
+    table = as_table(rows, columns)
+    if hasattr(table, "attrs"):               # a DataFrame: say how to draw the same samples again
+        table.attrs.update(seed=plan.seed, fingerprint=plan.fingerprint)
+    return SweepResult(plan, table, counts, len(pending), out, files, time.perf_counter() - wall)
 
 
 def _resume(plan: SweepPlan, out: Path, columns: list, resume: bool, log):
@@ -536,7 +588,8 @@ def _write_sidecar(plan, out, rows, *, state, workers, scheduler) -> Path:
             "fingerprint": plan.fingerprint, "seed": plan.seed, "cases": len(plan.cases), "done": len(rows),
             "counts": counts, "paths": list(plan.paths), "parametric": list(plan.parametric),
             "metrics": [{"name": n, "unit": u} for n, u in plan.metrics], "definition": plan.definition,
-            "execution": {"workers": workers, "scheduler": scheduler}, "versions": _versions(),
+            "execution": {"workers": workers, "scheduler": scheduler, "local_workers": None if scheduler else
+                          (workers or default_workers())}, "versions": _versions(),
             "updated": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     return write_atomically(out / SIDECAR, json.dumps(meta, indent=2, default=str))
 
@@ -556,6 +609,12 @@ def _bar(total, enabled, name):
     return tqdm(total=total, desc=f"sweep {name}", unit="case", leave=False)
 
 
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
 def _run_on_dask(payload, batches, n_workers, scheduler, done):
     """Submit the batches to Dask and hand each finished batch's rows to ``done``."""
     import logging
@@ -564,6 +623,9 @@ def _run_on_dask(payload, batches, n_workers, scheduler, done):
 
     cluster = None
     if scheduler is None:
+        # the worker processes inherit an ignored SIGINT: Ctrl-C reaches this process only,
+        # which closes the cluster (and the workers print no tracebacks)
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
         try:
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.CRITICAL)
@@ -573,6 +635,9 @@ def _run_on_dask(payload, batches, n_workers, scheduler, done):
                 "is called at the top level of a script, put the call under `if __name__ == \"__main__\":` "
                 "(Dask's worker processes import the script again); or run with workers=1 (--workers 1)"
             ) from None
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         client = Client(cluster)
     else:
         try:

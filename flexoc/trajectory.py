@@ -22,6 +22,15 @@ from .errors import ModelError
 STATUS = {0: "The solver successfully reached the end of the time span.", -1: "Integration step failed."}
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()
+
+
 def write_atomically(path: str | os.PathLike, text: str | bytes) -> Path:
     """Write ``text`` to ``path`` through a temporary file in the same folder and a rename,
     so a crash never leaves a half-written file under the final name."""
@@ -31,6 +40,7 @@ def write_atomically(path: str | os.PathLike, text: str | bytes) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(text.encode() if isinstance(text, str) else text)
+        os.chmod(tmp, 0o666 & ~_UMASK)          # mkstemp makes it 0600; give it a normal file's mode
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -318,7 +318,10 @@ def test_without_pandas_the_table_is_a_dict_of_arrays(tmp_path, monkeypatch):
 
 # ------------------------------------------------------------------ bad specs
 @pytest.mark.parametrize("sweep, message", [
-    ({"values": {"joints.1.stifness": [10, 20]}}, "(?s)sweep.values.joints.1.stifness = 10.*did you mean 'stiffness'"),
+    ({"values": {"joints.1.stifness": [10, 20]}},
+     "(?s)case 1 of the grid \\(joints.1.stifness = 10\\) is not valid.*did you mean 'stiffness'"),
+    ({"method": "list", "cases": [{"joints.1.damping": 1}, {"joints.1.damping": -1}]},
+     "(?s)sweep.cases.2 is not valid.*joints.1.damping: found -1"),
     ({"values": {"joints.2.stiffness": [10]}}, "joints has 1 entries"),
     ({"values": {"joints.1.stiffness": []}}, "values.joints.1.stiffness: empty range"),
     ({"values": {"joints.1.stiffness": {"lin": [5, 5], "num": 3}}}, "empty range: lin"),
@@ -331,6 +334,10 @@ def test_without_pandas_the_table_is_a_dict_of_arrays(tmp_path, monkeypatch):
     ({"values": {"joints.1.stiffness": [10]}, "metrics": ["settle"]}, "sweep.metrics.1.metric: found 'settle'"),
     ({"values": {"joints.1.stiffness": [10]}, "metrics": [{"metric": "peak", "signal": "q9"}]}, "signal: found 'q9'"),
     ({"values": {"joints.1.stiffness": [10]}, "metrics": [{"metric": "residual_vibration_rms"}]}, "needs after"),
+    ({"values": {"joints.1.stiffness": [10]}, "metrics": [{"metric": "residual_vibration_rms", "after": 5}]},
+     "after: found 5 s; expected a time from 0 to below the problem's t_final = 1 s"),
+    ({"values": {"joints.1.stiffness": [10]}, "metrics": [{"metric": "settling_time", "hold": "120%"}]},
+     "hold: found '120%'"),
     ({"method": "list", "cases": [{"joints.1.stiffness": 10}, {"joints.1.damping": 1}]}, "same paths"),
     ({"values": {"joints.1.stiffness": [10]}, "batch": 0}, "sweep.batch"),
 ])
@@ -339,6 +346,41 @@ def test_bad_sweep_specs_are_clear_errors(tmp_path, sweep, message):
     with pytest.raises(ConfigError, match=message) as err:
         load_sweep(path)
     assert str(path) in str(err.value)
+
+
+def test_an_override_of_a_swept_value_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match="joints.1.stiffness \\(--set\\) set value\\(s\\) the sweep varies"):
+        load_sweep(problem_file(tmp_path, GRID), overrides={"joints.1.stiffness": 77.0})
+
+
+def test_a_list_case_may_change_several_coupled_values_at_once(tmp_path):
+    """The paper's rigid-joint case: the joint becomes rigid and loses its stiffness in one case;
+    gravity, a vector, is swept whole."""
+    sweep = {"method": "list", "metrics": [{"metric": "final", "signal": "q1_link"}],
+             "cases": [{"joints.1.type": "flexible", "joints.1.stiffness": 50.0, "gravity": [0, 0, -9.81]},
+                       {"joints.1.type": "rigid", "joints.1.stiffness": None, "gravity": [0, -9.81, 0]}]}
+    out = tmp_path / "out"
+    plan = load_sweep(problem_file(tmp_path, sweep))
+    result = run_sweep(plan, out, workers=1, progress=False, log=lambda *a: None)
+    table = result.table
+    assert list(table["status"]) == ["ok", "ok"] and list(table["joints.1.type"]) == ["flexible", "rigid"]
+    assert list(table["gravity"][1]) == [0, -9.81, 0]
+    rigid = flexoc.load_robot(SINGLE_LINK, overrides={"joints.1.type": "rigid", "joints.1.stiffness": None,
+                                                      "gravity": [0, -9.81, 0]})
+    traj = flexoc.simulate(rigid, 1.0, torque={1: {"expression": "sin(pi*t)", "from": 0, "to": 2}})
+    assert table["final_q1_link"][1] == pytest.approx(traj.column("q1_link")[-1], rel=1e-6)
+    _, rows = read_table(out / "sweep.csv")                 # vectors are read back whole
+    assert rows[2]["gravity"] == [0, -9.81, 0]
+    assert run_sweep(plan, out, workers=1, progress=False, log=lambda *a: None).ran == 0
+
+
+def test_ctrl_c_stops_a_sweep_in_this_process_without_recording_a_failure(tmp_path):
+    proc, path, out, table = start_sweep_until(tmp_path, 40, workers=1)
+    proc.send_signal(signal.SIGINT)
+    text = b"".join(proc.communicate(timeout=60)).decode()
+    assert proc.returncode == 130, text
+    _, rows = read_table(table)
+    assert 4 <= len(rows) < 40 and all(r["status"] == "ok" for r in rows.values())
 
 
 def test_cli_runs_a_sweep_and_refuses_to_run_it_as_a_plain_problem(tmp_path, capsys):
@@ -359,3 +401,8 @@ def test_settling_time_of_an_exponential_is_ln50_over_the_rate():
     assert settling_time(t, np.exp(-2 * t), band=0.02) == pytest.approx(math.log(50) / 2, abs=1e-4)
     assert math.isnan(settling_time(t, np.cos(t), band=0.02))          # still oscillating at the end
     assert settling_time(t, np.zeros_like(t), band=0.02) == 0.0
+    # an undamped oscillation that happens to cross the band near the end has not settled
+    y = np.cos(2 * np.pi * t)
+    y[-1] = 0.0                                   # in the band at the last sample only
+    assert settling_time(t, y, band=0.02) == pytest.approx(10.0)
+    assert math.isnan(settling_time(t, y, band=0.02, hold=1.0))

@@ -160,7 +160,8 @@ class SweepIn(_Input):
                 raise ValueError(f"method {m} needs `samples`, the number of cases")
             for path, axis in self.values.items():
                 if not (isinstance(axis, AxisIn) and axis.form in DISTRIBUTIONS):
-                    raise ValueError(f"values.{path}: found {show(axis)}; method {m} needs a distribution "
+                    found = axis.model_dump(exclude_none=True) if isinstance(axis, AxisIn) else axis
+                    raise ValueError(f"values.{path}: found {show(found)}; method {m} needs a distribution "
                                      "{uniform: [a, b]}, {loguniform: [a, b]} or {normal: [mean, std]}")
         elif self.samples is not None or self.seed is not None:
             raise ValueError(f"`samples` and `seed` belong to methods random and lhs, not {m}")
