@@ -44,6 +44,22 @@ class OCP:
         (kinetic + elastic energy at T).
     tracking : list of (Task, weight): weight ∫|y(q) − ρ(t)|² dt.
     path : list of Tasks imposed as equalities y(q) = ρ(t) at the grid nodes after t = 0.
+    path_stabilization : None — ``path`` is imposed as y(q) = ρ(t) at the nodes; λ (1/s) —
+        in its index-reduced form Σ_k C(r,k) λ^(k−r)(y⁽ᵏ⁾ − ρ⁽ᵏ⁾) = 0 (r the relative degree,
+        y⁽ᵏ⁾ Lie derivatives) at every collocation point, as the DAE inverse
+        does; needs ``torque_form="collocation"`` and an initial state consistent with the
+        path (e.g. the inverse-dynamics solution's). For outputs of high relative degree
+        (r = 4 through flexible joints) y(q_k) = ρ(t_k) is ill-posed on a fine grid (it
+        depends on the newest torque only through h⁴, and IPOPT does not converge); the
+        index-reduced form involves the torques algebraically.
+    torque_form : "linear" — torques linear between the nodes; "collocation" — one
+        polynomial of degree d per interval through the node torque and d torques at the
+        collocation points (continuous at the nodes), as rich as the states.
+    torque_scale : N·m, the order of magnitude of the torques. IPOPT works with τ / scale
+        and with the equations of motion divided by it, so that a robot needing kN·m
+        (the paper's three-link arm) is as well conditioned as one needing N·m. None: the
+        largest finite torque bound, else the largest torque of the initial guess rounded
+        up to a power of ten, else 1.
     """
 
     robot: Robot
@@ -65,6 +81,9 @@ class OCP:
     vibration: float = 0.0
     tracking: list = field(default_factory=list)
     path: list = field(default_factory=list)
+    torque_scale: float | None = None
+    path_stabilization: float | None = None
+    torque_form: str = "linear"
     solver_options: dict = field(default_factory=dict)
     """IPOPT options (``max_iter``, ``tol``, ...) and CasADi's (``jit``, ``compiler``,
     ``jit_options``, ``expand``). ``{"jit": True, "compiler": "shell"}`` compiles the NLP
@@ -73,6 +92,11 @@ class OCP:
     def __post_init__(self):
         if self.scheme not in ("radau", "legendre"):
             raise ModelError(f"`scheme` must be 'radau' or 'legendre', got {self.scheme!r}")
+        if self.torque_form not in ("linear", "collocation"):
+            raise ModelError(f"`torque_form` must be 'linear' or 'collocation', got {self.torque_form!r}")
+        if self.path_stabilization is not None and self.torque_form != "collocation":
+            raise ModelError("`path_stabilization` imposes the path at every collocation point, which needs as "
+                             "many torque values: set torque_form='collocation'")
         if self.method != "collocation":
             raise ModelError(f"`method`: found {self.method!r}; only 'collocation' is available in this release "
                              "(multiple shooting with IDAS is not implemented yet)")
@@ -86,6 +110,8 @@ class OCP:
         if self.free_time and not (0 < lo <= self.horizon <= hi):
             raise ModelError(f"free final time: need 0 < time_bounds[0] <= horizon <= time_bounds[1], got "
                              f"{self.time_bounds} and horizon {self.horizon}")
+        if self.torque_scale is not None and not (np.isfinite(self.torque_scale) and self.torque_scale > 0):
+            raise ModelError(f"`torque_scale` must be a positive number of N·m, got {self.torque_scale!r}")
         if not (self.effort or self.time_weight or self.vibration or self.tracking):
             raise ModelError("the problem has no cost: set effort, time_weight, vibration or tracking")
 
@@ -188,11 +214,12 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     for name, val in pb.final.items():
         fixed_end[_state_index(robot, name, "final")] = float(val)
     deflection_end = [i for i in range(nu) if pb.rest_to_rest and robot.spec.joints[i].flexible]
+    tscale = _torque_scale(pb, guess)
 
     # ---------------------------------------------------------------- one interval
     Xk = ca.SX.sym("Xk", nx)
     Xc = ca.SX.sym("Xc", nx, d)
-    U0, U1 = ca.SX.sym("U0", nu), ca.SX.sym("U1", nu)
+    Uc = ca.SX.sym("Uc", nu, d)       # the torques at the collocation points
     h = ca.SX.sym("h")
     t0 = ca.SX.sym("t0")
     Xall = ca.horzcat(Xk, Xc)
@@ -201,36 +228,67 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         xdot = sum(C[r, j] * Xall[:, r] for r in range(d + 1)) / h
         xj = Xc[:, j - 1]
         q, v = xj[:nq], xj[nq:]
-        uj = U0 + tau_c[j] * (U1 - U0)
+        uj = Uc[:, j - 1]
         tj = t0 + tau_c[j] * h
         defects.append(xdot[:nq] - v)
-        defects.append(ID(q, v, xdot[nq:], robot.p0) - S @ uj)
+        defects.append((ID(q, v, xdot[nq:], robot.p0) - S @ uj) / tscale)
         w = B[j] * h
         if pb.effort:
             cost += pb.effort * w * ca.sumsqr(uj)
         for task, weight in pb.tracking:
             cost += weight * w * ca.sumsqr(task.output(robot, q) - task.reference(tj))
     x_end = sum(D[r] * Xall[:, r] for r in range(d + 1))
-    interval = ca.Function("interval", [Xk, Xc, U0, U1, h, t0], [ca.vertcat(*defects), x_end, cost])
+    interval = ca.Function("interval", [Xk, Xc, Uc, h, t0], [ca.vertcat(*defects), x_end, cost])
     # path equalities at the grid nodes 1..N (node 0 is the given initial state): at every
     # collocation point they would outnumber the torques that can satisfy them
     qs, ts = ca.SX.sym("q", nq), ca.SX.sym("t")
     node_path = ca.Function("path", [qs, ts], [ca.vertcat(*[task.output(robot, qs) - task.reference(ts)
                                                             for task in pb.path]) if pb.path else ca.SX(0, 1)])
-
+    stabilised = bool(pb.path) and pb.path_stabilization is not None
+    if stabilised:
+        stab_path = _stabilised_path(robot, pb.path, pb.path_stabilization, x_start)
     # ---------------------------------------------------------------- the NLP (MX, mapped)
     X = ca.MX.sym("X", nx, N + 1)
     XC = ca.MX.sym("XC", nx, N * d)
-    U = ca.MX.sym("U", nu, N + 1)
+    Uscaled = ca.MX.sym("U", nu, N + 1)     # the NLP's torque variables: τ / torque scale
+    U = tscale * Uscaled
     T = ca.MX.sym("T") if pb.free_time else ca.MX(pb.horizon)
     hk = T / N
     tk = ca.DM(np.arange(N)).T * hk
-    # interval k uses the columns k·d … k·d + d − 1 of XC
-    defect, xend, costs = interval.map(N)(X[:, :N], XC, U[:, :N], U[:, 1:], ca.repmat(hk, 1, N), tk)
-    pres = node_path.map(N)(X[:nq, 1:], tk + hk)
+    tc = ca.DM(np.add.outer(np.arange(N), tau_c[1:]).ravel()).T * hk     # collocation times
+    if pb.torque_form == "collocation":
+        # one polynomial of degree d − 1 per interval through the d collocation torques (the
+        # variables; as an algebraic variable of a collocated DAE), not continuous at the nodes
+        UCscaled = ca.MX.sym("UC", nu, N * d)
+        UC = tscale * UCscaled
+    else:
+        # linear between the nodes: the collocation torques interpolate the node torques
+        A0, A1 = np.zeros((N, N * d)), np.zeros((N, N * d))
+        for k in range(N):
+            A0[k, k * d:(k + 1) * d] = 1 - tau_c[1:]
+            A1[k, k * d:(k + 1) * d] = tau_c[1:]
+        UC = U[:, :N] @ ca.sparsify(ca.DM(A0)) + U[:, 1:] @ ca.sparsify(ca.DM(A1))
+        # (sparse matrices: dense ones would make every torque depend on every other one)
+    # interval k uses the columns k·d … k·d + d − 1 of XC and UC
+    defect, xend, costs = interval.map(N)(X[:, :N], XC, UC, ca.repmat(hk, 1, N), tk)
+    if stabilised:
+        # the index-reduced form at every collocation point: it involves the torques there
+        # algebraically (well conditioned); with the initial state consistent, the path holds
+        pres = stab_path.map(N * d)(XC, UC, tc)
+    else:
+        pres = node_path.map(N)(X[:nq, 1:], tk + hk)
     g = [ca.vec(defect), ca.vec(xend - X[:, 1:])]
     glo = [np.zeros(defect.numel()), np.zeros(nx * N)]
     ghi = [np.zeros(defect.numel()), np.zeros(nx * N)]
+    if pb.torque_form == "collocation":
+        # the node torques (reported, and used at t = 0) are the polynomials' values: U_0 at
+        # the start of interval 0, U_k+1 at the end of interval k
+        L0, L1 = _lagrange_at(tau_c[1:], 0.0), _lagrange_at(tau_c[1:], 1.0)
+        u_start = sum(L0[j] * UCscaled[:, j:j + 1] for j in range(d))
+        u_end = sum(L1[j] * UCscaled[:, j::d] for j in range(d))
+        g.append(ca.vec(ca.horzcat(u_start - Uscaled[:, 0], u_end - Uscaled[:, 1:])))
+        glo.append(np.zeros(nu * (N + 1)))
+        ghi.append(np.zeros(nu * (N + 1)))
     if pres.numel():
         g.append(ca.vec(pres))
         glo.append(np.zeros(pres.numel()))
@@ -259,7 +317,8 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         qN, vN = X[:nq, N], X[nq:, N]
         J = J + pb.vibration * _vibration_energy(robot, qN, vN)
 
-    w = [ca.vec(X), ca.vec(XC), ca.vec(U)] + ([T] if pb.free_time else [])
+    w = [ca.vec(X), ca.vec(XC), ca.vec(Uscaled)] + ([ca.vec(UCscaled)] if pb.torque_form == "collocation" else []) \
+        + ([T] if pb.free_time else [])
     wsym = ca.vertcat(*w)
     # variable bounds
     inf = np.inf
@@ -271,8 +330,9 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     Xlo[:, 0] = Xhi[:, 0] = x_start
     ulo, uhi = (np.full(nu, -inf), np.full(nu, inf)) if pb.torque_bounds is None else \
         _bounds(pb.torque_bounds, nu, "torque_bounds")
-    lbw = np.r_[Xlo.ravel(order="F"), np.tile(xlo, N * d), np.tile(ulo, N + 1)]
-    ubw = np.r_[Xhi.ravel(order="F"), np.tile(xhi, N * d), np.tile(uhi, N + 1)]
+    nUC = N * d if pb.torque_form == "collocation" else 0
+    lbw = np.r_[Xlo.ravel(order="F"), np.tile(xlo, N * d), np.tile(ulo / tscale, N + 1 + nUC)]
+    ubw = np.r_[Xhi.ravel(order="F"), np.tile(xhi, N * d), np.tile(uhi / tscale, N + 1 + nUC)]
     if pb.free_time:
         lbw, ubw = np.r_[lbw, pb.time_bounds[0]], np.r_[ubw, pb.time_bounds[1]]
 
@@ -284,6 +344,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         Xg = _sample_guess(robot, guess, grid)
         XCg = _sample_guess(robot, guess, tcol)
         Ug = np.array([np.interp(grid, guess.t, guess.tau[:, i]) for i in range(nu)])
+        UCg = np.array([np.interp(tcol, guess.t, guess.tau[:, i]) for i in range(nu)])
     else:
         x_end_guess = x_start.copy()
         for k, val in fixed_end.items():
@@ -293,8 +354,10 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         s = grid / T0
         Xg = x_start[:, None] + (x_end_guess - x_start)[:, None] * s[None, :]
         XCg = x_start[:, None] + (x_end_guess - x_start)[:, None] * (tcol / T0)[None, :]
-        Ug = np.zeros((nu, N + 1))
-    w0 = np.r_[Xg.ravel(order="F"), XCg.ravel(order="F"), Ug.ravel(order="F")]
+        Ug, UCg = np.zeros((nu, N + 1)), np.zeros((nu, N * d))
+    w0 = np.r_[Xg.ravel(order="F"), XCg.ravel(order="F"), (Ug / tscale).ravel(order="F")]
+    if nUC:
+        w0 = np.r_[w0, (UCg / tscale).ravel(order="F")]
     if pb.free_time:
         w0 = np.r_[w0, T0]
     w0 = np.clip(w0, lbw, ubw)
@@ -308,7 +371,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
                  for k, v in pb.solver_options.items()})
     # one solver per problem definition, kept on the problem: a re-solve (warm start, new
     # guess) skips the construction — which is what costs with solver_options={"jit": True}
-    key = (verbose, id(robot), repr([(f, getattr(pb, f)) for f in pb.__dataclass_fields__ if f != "robot"]))
+    key = (verbose, id(robot), tscale, repr([(f, getattr(pb, f)) for f in pb.__dataclass_fields__ if f != "robot"]))
     cached = pb.__dict__.get("_solver")
     if cached is not None and cached[0] == key:
         solver = cached[1]
@@ -322,7 +385,9 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     wopt = np.array(sol["x"]).ravel()
     nX, nXC = nx * (N + 1), nx * N * d
     Xs = wopt[:nX].reshape(nx, N + 1, order="F")
-    Us = wopt[nX + nXC:nX + nXC + nu * (N + 1)].reshape(nu, N + 1, order="F")
+    Us = tscale * wopt[nX + nXC:nX + nXC + nu * (N + 1)].reshape(nu, N + 1, order="F")
+    nU = nX + nXC + nu * (N + 1)
+    UCs = tscale * wopt[nU:nU + nu * nUC].reshape(nu, nUC, order="F")
     Topt = float(wopt[-1]) if pb.free_time else pb.horizon
     gval = np.array(sol["g"]).ravel()
     viol = float(np.max(np.maximum(np.concatenate(glo) - gval, gval - np.concatenate(ghi)), initial=0.0))
@@ -335,6 +400,9 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     a = np.array(fd(q.T, v.T, Us, np.tile(robot.p0[:, None], (1, N + 1)))).T
     traj = Trajectory(tgrid, q, v, a, Us.T, robot.coordinates, robot=robot, success=ok, status=0 if ok else -1,
                       message=None if ok else f"IPOPT: {status}", meta={"ocp": True, "T": Topt})
+    if nUC:
+        # the torque between the nodes, for the re-simulation (see torque_input)
+        traj.meta["torque_collocation"] = {"tau": tau_c.tolist(), "points": UCs.tolist()}
     if not ok:
         stats.message = (f"IPOPT did not converge ({status}) after {stats.iterations} iterations, constraint "
                          f"violation {viol:.2e}. Try: a longer horizon or looser bounds (the problem may be "
@@ -344,6 +412,62 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         return traj, stats
     _verify(traj, stats, verify_tol)
     return traj, stats
+
+
+def _stabilised_path(robot, tasks, lam, x0):
+    """The path y(q) = ρ(t) in its index-reduced, stabilised form (as flexoc.inverse):
+    Σ_k C(r,k) λ^(k−r) (y⁽ᵏ⁾ − ρ⁽ᵏ⁾) = 0 per constraint, y⁽ᵏ⁾ the Lie derivatives along the
+    dynamics, r the relative degree (the first derivative to involve the torques), divided by
+    λ^r so that it is in the units of y. Returns Function (x, τ, t) -> residuals; checks that
+    the initial state is consistent (y⁽ᵏ⁾(0) = ρ⁽ᵏ⁾(0), k < r), without which the path
+    would only be approached at rate λ."""
+    import math
+
+    if not lam > 0:
+        raise ModelError(f"`path_stabilization` must be > 0 (1/s), got {lam!r}")
+    nq, nu = robot.nq, robot.nu
+    q, v, tau, t = ca.SX.sym("q", nq), ca.SX.sym("v", nq), ca.SX.sym("tau", nu), ca.SX.sym("t")
+    x = ca.vertcat(q, v)
+    f = ca.vertcat(v, robot.functions["forward_dynamics"](q, v, tau, robot.p0))
+    res, init = [], []
+    for task in tasks:
+        y, rho = task.output(robot, q), task.reference(t)
+        for i in range(y.numel()):
+            h, ref, e = y[i], rho[i], []
+            for _ in range(2 * nq + 1):
+                e.append(h - ref)
+                if ca.depends_on(h, tau):
+                    break
+                h, ref = ca.jtimes(h, x, f), ca.jacobian(ref, t)
+            else:
+                raise ModelError(f"path {task.describe()}: constraint {i + 1} never depends on the torques")
+            r = len(e) - 1
+            res.append(sum(math.comb(r, k) * lam ** (k - r) * e[k] for k in range(r + 1)))
+            init += e[:r]
+    fun = ca.Function("stab_path", [x, tau, t], [ca.vertcat(*res)])
+    e0 = np.array(ca.Function("init", [x, t], [ca.vertcat(*init)])(x0, 0.0)).ravel()
+    if np.max(np.abs(e0), initial=0.0) > 1e-8:
+        raise ModelError(f"`path_stabilization`: the initial state is not consistent with the path (its "
+                         f"derivatives at t = 0 miss by up to {np.max(np.abs(e0)):.3g}); start from the initial "
+                         "state of the inverse-dynamics solution of the same path (flexoc.inverse_dynamics)")
+    return fun
+
+
+def _torque_scale(pb, guess):
+    """The problem's torque scale (N·m): given, else the largest finite torque bound, else
+    the guess's largest torque rounded up to a power of ten, else 1."""
+    if pb.torque_scale is not None:
+        return float(pb.torque_scale)
+    if pb.torque_bounds is not None:
+        b = np.abs(np.concatenate([np.ravel(np.asarray(x, dtype=float)) for x in pb.torque_bounds]))
+        b = b[np.isfinite(b) & (b > 0)]
+        if b.size:
+            return float(b.max())
+    if guess is not None and guess.tau.size:
+        m = float(np.max(np.abs(guess.tau)))
+        if np.isfinite(m) and m > 0:
+            return float(10.0 ** max(0, np.ceil(np.log10(m))))
+    return 1.0
 
 
 def _vibration_energy(robot, q, v):
@@ -364,13 +488,65 @@ def _sample_guess(robot, traj, times):
     return out
 
 
+def _lagrange_at(nodes, s):
+    """Values at s of the Lagrange basis polynomials through ``nodes``."""
+    nodes = np.asarray(nodes, dtype=float)
+    return np.array([np.prod([(s - nodes[r]) / (nodes[j] - nodes[r]) for r in range(len(nodes)) if r != j])
+                     for j in range(len(nodes))])
+
+
+def torque_input(traj: Trajectory, until: float | None = None) -> list:
+    """Torque inputs (one per joint, for flexoc.simulate) that reproduce exactly the torques
+    an optimal-control solution was computed with: linear between the nodes, or the
+    polynomials of ``torque_form="collocation"``. With ``until`` (s) beyond its end, the
+    torque that holds its final configuration at rest follows (the motors stop pushing
+    once the move is over)."""
+    robot = traj.robot
+    T = float(traj.t[-1])
+    hold = None
+    if until is not None and until > T:
+        hold = robot.inverse_dynamics(traj.q[-1], np.zeros(robot.nq), np.zeros(robot.nq))[robot.motor_indices]
+    col = traj.meta.get("torque_collocation")
+    if col is None:
+        times, values = traj.t.tolist(), traj.tau.T.tolist()
+        if hold is not None:
+            times += [T * (1 + 1e-9), float(until)]
+            values = [v + [float(hv), float(hv)] for v, hv in zip(values, hold)]
+        return [{"times": times, "values": v} for v in values]
+    nodes = np.asarray(col["tau"], dtype=float)[1:]          # the collocation points in [0, 1]
+    d = len(nodes)
+    pts = np.asarray(col["points"], dtype=float)
+    N = len(traj.t) - 1
+    # Lagrange basis through the collocation points, as the optimiser used (monomial
+    # coefficients, highest power first)
+    coef = np.zeros((d, d))
+    for j in range(d):
+        others = np.delete(nodes, j)
+        c = np.poly(others) / np.prod(nodes[j] - others) if d > 1 else np.ones(1)
+        coef[j, d - len(c):] = c
+
+    def make(i):
+        mono = pts[i].reshape(N, d) @ coef                      # per interval, highest power first
+        t_nodes = traj.t
+
+        def f(t):
+            if t >= T:
+                return float(hold[i]) if hold is not None and t > T else float(traj.tau[-1, i])
+            k = min(max(int(np.searchsorted(t_nodes, t, side="right")) - 1, 0), N - 1)
+            s = (t - t_nodes[k]) / (t_nodes[k + 1] - t_nodes[k])
+            return float(np.polyval(mono[k], s))
+        return f
+
+    return [make(i) for i in range(robot.nu)]
+
+
 def _verify(traj, stats, tol):
-    """Re-simulate the optimal piecewise-linear torques with IDAS from the same initial
-    state and compare on the grid."""
+    """Re-simulate the optimal torques with IDAS from the same initial state and compare on
+    the grid."""
     from .simulate import simulate
 
     robot = traj.robot
-    torque = [{"times": traj.t.tolist(), "values": traj.tau[:, i].tolist()} for i in range(robot.nu)]
+    torque = torque_input(traj)
     re = simulate(robot, float(traj.t[-1]), torque=torque, q0=traj.q[0], v0=traj.v[0], t_eval=traj.t,
                   rtol=1e-10, atol=1e-12)
     if not re.success:
@@ -396,7 +572,7 @@ def _verify(traj, stats, tol):
                          f"{joint_err:.1e} / {tip_err:.1e} m")
 
 
-__all__ = ["OCP", "OCPStats", "minimum_time", "solve_ocp"]
+__all__ = ["OCP", "OCPStats", "minimum_time", "solve_ocp", "torque_input"]
 
 
 def minimum_time(problem: OCP, t_min: float, t_max: float, *, rel_tol: float = 5e-3, guess: Trajectory | None = None,

@@ -219,18 +219,11 @@ def rigid_model(robot: Robot) -> Robot:
 
 
 def _piecewise_linear(traj, until=None):
-    """Torque inputs reproducing a trajectory's piecewise-linear torques; with ``until``
-    (s) beyond its end, the torque that holds its final configuration at rest after it
-    (the motors stop pushing once the move is over)."""
-    times, values = traj.t.tolist(), traj.tau.T.tolist()
-    if until is not None and until > traj.t[-1]:
-        robot = traj.robot
-        q_end = traj.q[-1]
-        hold = robot.inverse_dynamics(q_end, np.zeros(robot.nq), np.zeros(robot.nq))[robot.motor_indices]
-        t_end = float(traj.t[-1])
-        times += [t_end * (1 + 1e-9), float(until)]
-        values = [v + [float(h), float(h)] for v, h in zip(values, hold)]
-    return [{"times": times, "values": v} for v in values]
+    """Torque inputs reproducing an optimal-control trajectory's torques exactly (linear
+    between nodes or its collocation polynomials); see flexoc.ocp.torque_input."""
+    from .ocp import torque_input
+
+    return torque_input(traj, until)
 
 
 def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> dict:

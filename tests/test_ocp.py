@@ -7,15 +7,19 @@ import flexoc
 from flexoc.ocp import OCP, solve_ocp
 
 
-def test_double_integrator_minimum_effort_is_the_cubic():
+@pytest.mark.parametrize("form", ["linear", "collocation"])
+def test_double_integrator_minimum_effort_is_the_cubic(form):
     """J θ̈ = τ, rest-to-rest 0 → θf in T, min ∫τ²: θ = θf(3s² − 2s³), τ = J θf (6/T² − 12t/T³).
 
-    The collocation polynomials contain the exact cubic, so the optimum is reproduced to
-    round-off; 1e-6 is the brief's bound."""
+    The collocation polynomials contain the exact cubic and either torque form the linear
+    torque (and Radau of degree 3 integrates τ² exactly), so the optimum is reproduced to
+    round-off; 1e-6 is the brief's bound. The collocation form is re-simulated with its
+    piecewise-quadratic torque polynomials (flexoc.ocp.torque_input)."""
     J, T, thf = 0.5, 2.0, 1.0
     robot = flexoc.load_robot({"name": "di", "joints": [{"rotor_inertia": J}],
                                "links": [{"rigid": True, "length": 1.0, "mass": 1e-12}]})
-    traj, stats = solve_ocp(OCP(robot, horizon=T, intervals=20, final={"q1": thf}, rest_to_rest=True, effort=1.0))
+    traj, stats = solve_ocp(OCP(robot, horizon=T, intervals=20, final={"q1": thf}, rest_to_rest=True, effort=1.0,
+                                torque_form=form))
     t = traj.t
     assert stats.success and stats.verified
     assert np.max(np.abs(traj.column("q1") - thf * (3 * (t / T) ** 2 - 2 * (t / T) ** 3))) < 1e-6
@@ -126,3 +130,87 @@ def test_minimum_time_move_saturates_the_torque_bound():
     below = [t for t, ok in trials if not ok and t < T]
     assert below and max(below) > 0.95 * T          # infeasible within 5 % under T
     assert all(ok for t, ok in trials if t >= T)
+
+
+def test_torque_scale_does_not_change_the_solution(slew):
+    """IPOPT sees τ / scale and the equations of motion divided by it: a conditioning
+    choice only — the optimum is the same (to IPOPT's tolerance, 1e-9 relative here)."""
+    _, pb, (traj, stats) = slew
+    from dataclasses import replace
+
+    again, s2 = solve_ocp(replace(pb, torque_scale=100.0))
+    assert s2.success and s2.verified
+    assert s2.cost == pytest.approx(stats.cost, rel=1e-8)
+    assert np.max(np.abs(again.tau - traj.tau)) < 1e-6 * np.max(np.abs(traj.tau))
+
+
+def _flexible_joint_link():
+    return flexoc.load_robot({"name": "fj", "gravity": [0.0, 0.0, 0.0],
+                              "joints": [{"type": "flexible", "stiffness": 50.0, "rotor_inertia": 0.02}],
+                              "links": [{"rigid": True, "length": 1.0, "mass_per_length": 1.0}]})
+
+
+SEPTIC = "(pi/2)*(0 if t < 0 else (1 if t > 2 else (t/2)**4*(35 - 84*(t/2) + 70*(t/2)**2 - 20*(t/2)**3)))"
+
+
+def test_path_of_relative_degree_four_matches_the_dae_inverse():
+    """A flexible joint driving a rigid link along a prescribed link angle: one torque,
+    one constraint of relative degree 4, so the motion and torque are unique and the DAE
+    inverse (flexoc.inverse, an independent method: IDAS on the index-reduced DAE) gives
+    them. The OCP with the path in index-reduced form at the collocation points reproduces
+    them: motor and link angles to 1e-6 rad (measured 1.7e-8 at 50 intervals), the torque
+    at the collocation points to 1e-3 of its peak (measured 1.7e-4: the torque is the fourth
+    derivative of the link angle, which the degree-3 state polynomials resolve less
+    accurately than the angles); and the IDAS re-simulation verifies it."""
+    from flexoc.inverse import inverse_dynamics
+    from flexoc.ocp import torque_input
+    from flexoc.tasks import JointLaw
+
+    robot = _flexible_joint_link()
+    law = JointLaw(joint=1, value=SEPTIC)
+    dae = inverse_dynamics(robot, law, t_final=2.0, dt_out=0.04)
+    pb = OCP(robot, horizon=2.0, intervals=50, degree=3, initial={c: dae.q[0, j] for j, c in
+                                                                  enumerate(robot.coordinates)},
+             path=[law], effort=1.0, torque_form="collocation", path_stabilization=5.0)
+    traj, stats = solve_ocp(pb)
+    assert stats.success and stats.verified
+    assert np.max(np.abs(traj.q - dae.q)) < 1e-6
+    tau = torque_input(traj)[0]
+    tc = (traj.t[:-1, None] + np.asarray(traj.meta["torque_collocation"]["tau"][1:])[None, :] * 0.04).ravel()
+    ref = inverse_dynamics(robot, law, t_final=2.0, t_eval=np.r_[0.0, tc[tc < 2.0 - 1e-9]])
+    err = np.abs(np.array([tau(t) for t in ref.t[1:]]) - ref.tau[1:, 0])
+    assert np.max(err) < 1e-3 * np.max(np.abs(ref.tau))
+
+
+def test_path_stabilization_needs_collocation_torques_and_a_consistent_start():
+    from flexoc.tasks import JointLaw
+
+    robot = _flexible_joint_link()
+    law = JointLaw(joint=1, value=SEPTIC)
+    with pytest.raises(flexoc.ModelError, match="torque_form='collocation'"):
+        OCP(robot, horizon=2.0, path=[law], effort=1.0, path_stabilization=5.0)
+    with pytest.raises(flexoc.ModelError, match="torque_form"):
+        OCP(robot, horizon=2.0, effort=1.0, torque_form="cubic")
+    with pytest.raises(flexoc.ModelError, match="torque_scale"):
+        OCP(robot, horizon=2.0, effort=1.0, torque_scale=-1.0)
+    # starting 0.1 rad off the path: refused with what to do
+    with pytest.raises(flexoc.ModelError, match="not consistent with the path"):
+        solve_ocp(OCP(robot, horizon=2.0, intervals=10, initial={"q1_link": 0.1, "q1_motor": 0.1}, path=[law],
+                      effort=1.0, torque_form="collocation", path_stabilization=5.0))
+
+
+def test_slew_problem_ends_with_less_than_1e_8_joule(tmp_path):
+    """The issue's bound on the residual vibration energy (kinetic + elastic) at T of the
+    re-simulated slew (problems/ocp_single_link_slew.yaml: 200 intervals of degree 4;
+    measured 1.4e-9 J — degree 3 leaves 2.7e-7 J, from the 38 Hz mode): the optimiser's model
+    ends at exactly zero, so this is the transcription's error seen by IDAS. The rigid
+    model's torques leave about 1 J."""
+    import json
+
+    from flexoc.cli import main
+
+    assert main(["run", "problems/ocp_single_link_slew.yaml", "--out", str(tmp_path), "--quiet"]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["ocp"]["verified"]
+    assert s["optimal_torques"]["energy_at_T_J"] < 1e-8
+    assert s["rigid_model_torques"]["energy_at_T_J"] > 0.1

@@ -226,6 +226,9 @@ class OCPProblemFileIn(_Input):
     state_bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
     cost: OCPCostIn = OCPCostIn()
     path: list[dict[str, Any]] = Field(default_factory=list)
+    path_stabilization: Positive | None = None     # 1/s: path in index-reduced form (see flexoc.ocp.OCP)
+    torque_form: Literal["linear", "collocation"] = "linear"
+    torque_scale: Positive | None = None           # N·m (see flexoc.ocp.OCP)
     guess: Literal["none", "rigid", "inverse"] = "none"
     guess_task: dict[str, Any] | None = None
     guess_extra: list[dict[str, Any]] = Field(default_factory=list)
@@ -251,6 +254,9 @@ class OCPProblemFileIn(_Input):
         c = self.cost
         if not (c.effort or c.time or c.vibration or c.tracking):
             raise ValueError("cost: the problem has no cost; set effort, time, vibration or tracking")
+        if self.path_stabilization is not None and self.torque_form != "collocation":
+            raise ValueError("path_stabilization imposes the path at every collocation point and needs "
+                             "torque_form: collocation")
         if self.guess == "inverse" and self.guess_task is None:
             raise ValueError("guess: inverse needs guess_task (and guess_extra) describing the path to invert")
         return self
@@ -436,7 +442,8 @@ def _ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
         raise ConfigError(f"invalid problem file {file}: {exc}") from None
     opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme", "method",
                                     "initial", "final", "rest_to_rest", "torque_bounds", "torque_rate_bounds",
-                                    "state_bounds", "solver_options"})
+                                    "state_bounds", "solver_options", "path_stabilization", "torque_form",
+                                    "torque_scale"})
     opts.update(effort=prob.cost.effort, time_weight=prob.cost.time, vibration=prob.cost.vibration)
     return OCPProblemSpec(prob.name, prob.kind, prob.description, file, base, spec, opts, tracking, path,
                           prob.guess, gtask, gextra, prob.compare_rigid, prob.settle, prob.minimum_time)
