@@ -488,6 +488,50 @@ def _sample_guess(robot, traj, times):
     return out
 
 
+def guess_from_rigid(robot: Robot, rigid: Trajectory) -> Trajectory:
+    """An initial guess for ``robot`` from a solution of its rigid model (flexoc.problems.
+    rigid_model): the links move as the rigid links did, each motor leads its link by the
+    spring deflection σ_i / k_i that carries the rigid joint's torque minus the rotor's share
+    (σ_i = τ_i − n_i² J_ri q̈_i; Spong's model, damping ignored), modal coordinates are zero,
+    and the torques are the rigid model's. Differences in the motor velocities by finite
+    differences — a guess, which IPOPT then makes feasible."""
+    K = len(rigid.t)
+    q, v = np.zeros((K, robot.nq)), np.zeros((K, robot.nq))
+    if len(rigid.coordinates) != robot.nu:
+        raise ModelError(f"guess_from_rigid: the rigid trajectory has coordinates {rigid.coordinates}; expected "
+                         f"one per joint ({robot.nu}), as flexoc.problems.rigid_model gives")
+    for i, joint in enumerate(robot.spec.joints):
+        name = rigid.coordinates[i]
+        ql, vl, al = rigid.column(name), rigid.column("v_" + name), rigid.column("a_" + name)
+        q[:, robot.link_indices[i]], v[:, robot.link_indices[i]] = ql, vl
+        if joint.flexible:
+            rotor = joint.gear_ratio ** 2 * float(joint.rotor_inertia)
+            sigma = rigid.tau[:, i] - rotor * al
+            q[:, robot.motor_indices[i]] = ql + sigma / float(joint.stiffness)
+            v[:, robot.motor_indices[i]] = vl + np.gradient(sigma, rigid.t) / float(joint.stiffness)
+    return Trajectory(rigid.t, q, v, np.zeros_like(q), rigid.tau, robot.coordinates, robot=robot,
+                      meta={"guess_from": "rigid model"})
+
+
+def effort(traj: Trajectory) -> float:
+    """∫|τ|² dt (N²·m²·s) of an optimal-control solution's torques exactly as applied
+    (flexoc.ocp.torque_input): Gauss–Legendre quadrature on each interval, exact for its
+    polynomials — independent of the quadrature in the optimiser's cost."""
+    col = traj.meta.get("torque_collocation")
+    d = len(col["tau"]) - 1 if col else 1
+    xg, wg = np.polynomial.legendre.leggauss(d + 1)
+    t = traj.t
+    h = np.diff(t)
+    tg = (t[:-1, None] + 0.5 * (xg[None, :] + 1) * h[:, None]).ravel()
+    wt = (0.5 * wg[None, :] * h[:, None]).ravel()
+    if col:
+        fs = torque_input(traj)
+        vals = np.array([[f(tt) for tt in tg] for f in fs])
+    else:
+        vals = np.array([np.interp(tg, t, traj.tau[:, i]) for i in range(traj.tau.shape[1])])
+    return float(np.sum(wt * np.sum(vals**2, axis=0)))
+
+
 def _lagrange_at(nodes, s):
     """Values at s of the Lagrange basis polynomials through ``nodes``."""
     nodes = np.asarray(nodes, dtype=float)
@@ -572,7 +616,7 @@ def _verify(traj, stats, tol):
                          f"{joint_err:.1e} / {tip_err:.1e} m")
 
 
-__all__ = ["OCP", "OCPStats", "minimum_time", "solve_ocp", "torque_input"]
+__all__ = ["OCP", "OCPStats", "effort", "guess_from_rigid", "minimum_time", "solve_ocp", "torque_input"]
 
 
 def minimum_time(problem: OCP, t_min: float, t_max: float, *, rel_tol: float = 5e-3, guess: Trajectory | None = None,

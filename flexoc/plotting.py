@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from .trajectory import write_atomically
 
 LABELS = {"t": "t (s)"}
@@ -164,9 +166,11 @@ def inverse_figures(problem, robot, solutions, applied, out) -> list:
     return paths
 
 
-def ocp_figures(robot, traj, rigid_traj, runs, problem, out) -> list:
+def ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=None) -> list:
     """Torques, link angles, tip deflections and joint deflections of an optimal-control
-    solution beside the rigid model's answer applied to the flexible robot."""
+    solution beside the rigid model's answer applied to the flexible robot; with a DAE
+    ``reference`` (compare_inverse), its torques and the end effector's heading beside the
+    solution's, and the path error of the re-simulated solution."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -177,8 +181,10 @@ def ocp_figures(robot, traj, rigid_traj, runs, problem, out) -> list:
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     for i in range(traj.tau.shape[1]):
         ax.plot(traj.t, traj.tau[:, i], label=f"optimal τ{i + 1}")
-        if rigid_traj is not None:
+        if rigid_traj is not None and reference is None:
             ax.plot(rigid_traj.t, rigid_traj.tau[:, i], "--", label=f"rigid-model τ{i + 1}")
+        if reference is not None:
+            ax.plot(reference.t, reference.tau[:, i], "--", label=f"DAE inverse τ{i + 1}")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("torque (N·m)")
     ax.set_title(f"{problem.name}: torques")
@@ -194,6 +200,8 @@ def ocp_figures(robot, traj, rigid_traj, runs, problem, out) -> list:
         if joint.flexible:
             series.append((f"joint{j}_deflection", f"q{j}_motor − q{j}_link (rad)", f"joint{j}_deflection.png"))
     T = traj.t[-1]
+    if reference is not None:
+        paths += _ocp_reference_figures(robot, traj, reference, runs, problem, out, plt)
     for col, label, fname in series:
         fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
         for name, run in runs.items():
@@ -298,3 +306,38 @@ def _path_label(path: str) -> str:
     key = path.split(".")[-1]
     unit = UNITS.get(key) or {"t_final": "s", "dt_out": "s", "max_step": "s", "to": "s", "from": "s"}.get(key)
     return f"{path} ({unit})" if unit else path
+
+
+def _ocp_reference_figures(robot, traj, reference, runs, problem, out, plt) -> list:
+    """End-effector heading (sum of the link angles about z) of the OCP and of the DAE
+    answer, and the path error of the re-simulated OCP torques."""
+    import casadi as ca
+
+    from .inverse import path_error
+    from .tasks import Orientation
+
+    q = ca.SX.sym("q", robot.nq)
+    heading = ca.Function("heading", [q], [Orientation(axis="z", value=0.0).output(robot, q)])
+    paths = []
+    fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+    for name, tr, style in (("minimum effort (OCP)", traj, "-"), ("DAE inverse (fixed heading)", reference, "--")):
+        ax.plot(tr.t, np.array(heading.map(len(tr.t))(tr.q.T)).ravel(), style, label=name)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("end-effector heading (rad)")
+    ax.set_title(f"{problem.name}: redundancy resolution")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    paths.append(_save(fig, Path(out) / "heading.png"))
+    run = runs.get("optimal torques")
+    if run is not None:
+        fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+        for k, task in enumerate(problem.path, start=1):
+            ax.semilogy(run.t, np.maximum(path_error(run, task)["series"], 1e-16), label=f"path {k}, re-simulated")
+            ax.semilogy(traj.t, np.maximum(path_error(traj, task)["series"], 1e-16), ".", ms=2,
+                        label=f"path {k}, optimiser (nodes)")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("distance from the path (m)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        paths.append(_save(fig, Path(out) / "path_error.png"))
+    return paths

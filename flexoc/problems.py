@@ -230,23 +230,47 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
     """Solve an optimal-control problem, verify it by re-simulation, compare it with the
     rigid model's answer applied to the flexible robot, and write files and figures."""
     from .inverse import inverse_dynamics, path_error
-    from .ocp import OCP, solve_ocp
+    from .ocp import OCP, effort, guess_from_rigid, solve_ocp
 
     robot = Robot(problem.robot_spec)
     opts = dict(problem.options)
     summary = {"problem": problem.name, "source": problem.source, "files": []}
-    guess = rigid_traj = None
+    guess = rigid_traj = reference = None
+    if problem.compare_inverse is not None:
+        # the DAE answer with the redundancy resolved by the extra constraints; the OCP
+        # starts where it starts, so that it is one of the OCP's feasible motions
+        ci = problem.compare_inverse
+        T, N, d = opts["horizon"], opts["intervals"], opts["degree"]
+        reference = inverse_dynamics(robot, problem.path[0], extra=list(problem.path[1:]) + list(ci["extra"]),
+                                     t_final=T, dt_out=T / (N * d), q_guess=ci["q_guess"] or None,
+                                     stabilization=ci["stabilization"], progress=progress)
+        if not reference.success:
+            from .errors import SolverError
+
+            raise SolverError(f"compare_inverse: the DAE inverse failed: {reference.message}")
+        opts["initial"] = {**{c: float(reference.q[0, j]) for j, c in enumerate(robot.coordinates)},
+                           **{"v_" + c: float(reference.v[0, j]) for j, c in enumerate(robot.coordinates)}}
+        ref_effort = float(np.trapezoid(np.sum(reference.tau**2, axis=1), reference.t))
+        summary["inverse_reference"] = {
+            "constraints": "; ".join(t.describe() for t in (*problem.path, *ci["extra"])),
+            "effort_N2m2s": ref_effort, "max_abs_torque_Nm": [float(x) for x in np.max(np.abs(reference.tau), 0)],
+            "path_error_max_m": float(np.max(reference.column("constraint_residual"))),
+            "wall_time": reference.stats.get("wall_time")}
+        reference.to_csv(out / "inverse_reference.csv")
+        summary["files"].append(os.fspath(out / "inverse_reference.csv"))
+        log(f"  DAE inverse ({summary['inverse_reference']['constraints']}): effort ∫|τ|² = {ref_effort:.4g} N²·m²·s")
     if problem.guess == "rigid" or problem.compare_rigid:
         rig = rigid_model(robot)
         r_opts = {k: v for k, v in opts.items() if k not in ("initial", "final", "state_bounds")}
         r_opts["initial"] = {_rigid_name(rig, k): v for k, v in opts["initial"].items() if _rigid_name(rig, k)}
         r_opts["final"] = {_rigid_name(rig, k): v for k, v in opts["final"].items() if _rigid_name(rig, k)}
-        rigid_traj, rstats = solve_ocp(OCP(rig, tracking=list(problem.tracking), path=list(problem.path), **r_opts))
+        rigid_traj, rstats = solve_ocp(OCP(rig, tracking=list(problem.tracking), path=list(problem.path), **r_opts),
+                                       guess=_rigid_guess(rig, reference))
         log(f"  rigid model: {rstats.return_status}, {rstats.iterations} iterations, {rstats.wall_time:.2f} s")
         summary["rigid_model"] = {"success": rstats.success, "iterations": rstats.iterations,
                                   "wall_time": rstats.wall_time, "cost": rstats.cost, "horizon": rstats.horizon}
         if problem.guess == "rigid":
-            guess = rigid_traj
+            guess = guess_from_rigid(robot, rigid_traj) if rig.nq != robot.nq else rigid_traj
     if problem.guess == "inverse":
         guess = inverse_dynamics(robot, problem.guess_task, extra=list(problem.guess_extra), t_final=opts["horizon"],
                                  dt_out=opts["horizon"] / opts["intervals"])
@@ -265,6 +289,13 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
                                                      "constraint_violation", "horizon", "resimulation_error_rad",
                                                      "resimulation_error_m", "verified", "message")}
     log(f"  ocp: {stats.message} ({stats.wall_time:.2f} s, T = {stats.horizon:.4g} s)")
+    if reference is not None:
+        summary["ocp"]["effort_N2m2s"] = effort(traj)
+        summary["ocp"]["effort_ratio_to_inverse"] = summary["ocp"]["effort_N2m2s"] / ref_effort
+        summary["ocp"]["path_error_nodes_max_m"] = max(path_error(traj, task)["max"] for task in problem.path)
+        log(f"  ocp effort {summary['ocp']['effort_N2m2s']:.4g} N²·m²·s = "
+            f"{summary['ocp']['effort_ratio_to_inverse']:.3f} × the DAE answer's; path error at the nodes "
+            f"{summary['ocp']['path_error_nodes_max_m']:.2e} m")
     runs = {}
     if stats.success or stats.verified:
         T = stats.horizon
@@ -272,7 +303,7 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
         dt = T / opts["intervals"]
         span = round(span / dt) * dt
         for name, src in (("optimal torques", traj), ("rigid-model torques", rigid_traj)):
-            if src is None:
+            if src is None or (src is rigid_traj and not problem.compare_rigid):
                 continue
             q0, v0 = traj.q[0], traj.v[0]
             runs[name] = simulate(robot, span, torque=_piecewise_linear(src, until=span), q0=q0, v0=v0, dt_out=dt,
@@ -302,13 +333,26 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
             log(f"  {name} on the robot: " + ", ".join(f"{k} {v:.3g}" for k, v in res.items() if k != "success"))
     from .plotting import ocp_figures
 
-    for path in ocp_figures(robot, traj, rigid_traj, runs, problem, out):
+    for path in ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=reference):
         summary["files"].append(os.fspath(path))
         log(f"  figure {path}")
     summary["success"] = bool(stats.verified)
     write_atomically(out / "summary.json", json.dumps(summary, indent=2, default=_jsonable))
     log(f"  summary {out / 'summary.json'}")
     return summary
+
+
+def _rigid_guess(rig, reference):
+    """The rigid model's guess from the DAE reference (its link motion), if there is one."""
+    if reference is None:
+        return None
+    K = len(reference.t)
+    q, v = np.zeros((K, rig.nq)), np.zeros((K, rig.nq))
+    for j, c in enumerate(rig.coordinates):
+        name = c + "_link" if c + "_link" in reference.coordinates else c
+        if name in reference.coordinates:
+            q[:, j], v[:, j] = reference.column(name), reference.column("v_" + name)
+    return Trajectory(reference.t, q, v, np.zeros_like(q), reference.tau, rig.coordinates, robot=rig)
 
 
 def _rigid_name(rig, name):

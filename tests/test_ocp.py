@@ -110,7 +110,12 @@ def test_ocp_problem_file_errors_are_clear(tmp_path):
                             ({"torque_bounds": [2.0, -2.0]}, "torque_bounds: lower"),
                             ({"free_time": True, "time_bounds": [2.0, 3.0]}, "outside time_bounds"),
                             ({"intervals": 0}, "intervals"),
-                            ({"guess": "inverse"}, "guess: inverse needs guess_task")]:
+                            ({"guess": "inverse"}, "guess: inverse needs guess_task"),
+                            ({"compare_inverse": {"extra": []}}, "compare_inverse needs a path"),
+                            ({"path_stabilization": 5.0}, "needs torque_form: collocation"),
+                            ({"compare_inverse": {}, "initial": {"q1_link": 0.1},
+                              "path": [{"joint": {"joint": 1, "value": 0.0}}]}, "remove initial"),
+                            ({"torque_form": "cubic"}, "torque_form")]:
         with pytest.raises(flexoc.ConfigError, match=message):
             load_problem({**base, **change})
 
@@ -214,3 +219,33 @@ def test_slew_problem_ends_with_less_than_1e_8_joule(tmp_path):
     assert s["ocp"]["verified"]
     assert s["optimal_torques"]["energy_at_T_J"] < 1e-8
     assert s["rigid_model_torques"]["energy_at_T_J"] > 0.1
+
+
+def test_three_link_circle_by_minimum_effort(tmp_path):
+    """problems/ocp_three_link_circle.yaml on the first 2 s of the circle (100 intervals,
+    degree 3 — the shipped 20-s file takes minutes): the minimum-effort motion stays on the
+    circle to 1e-6 m (optimiser at the nodes, and the IDAS re-simulation of its torques on
+    the output grid; measured 1.2e-8 and 3.0e-8 m), agrees with its re-simulation to 1e-4
+    rad / 1e-4 m (verified), and costs no more than the fixed-heading DAE answer, which
+    starts from the same state and is one of its feasible motions (measured: 1.4 % of it —
+    over 2 s the DAE answer keeps the springs wound up by up to 3.3 rad, the minimum-effort
+    one lets the rotors unwind them and steers the heading instead)."""
+    import json
+
+    import yaml
+
+    from flexoc.problems import run_problem
+
+    spec = yaml.safe_load(open("problems/ocp_three_link_circle.yaml"))
+    spec["robot"] = str(__import__("pathlib").Path("configs/paper_three_link.yaml").resolve())
+    spec.update(horizon=2.0, intervals=100, degree=3)
+    run_problem(spec, out_dir=tmp_path, progress=False, log=lambda *a: None)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    o = s["ocp"]
+    assert o["success"] and o["verified"]
+    assert o["resimulation_error_rad"] < 1e-4 and o["resimulation_error_m"] < 1e-4
+    assert o["path_error_nodes_max_m"] < 1e-6
+    assert s["optimal_torques"]["path1_error_max"] < 1e-6
+    assert o["effort_N2m2s"] <= s["inverse_reference"]["effort_N2m2s"]
+    assert s["inverse_reference"]["path_error_max_m"] < 1e-6
+    assert (tmp_path / "heading.png").exists() and (tmp_path / "path_error.png").exists()

@@ -202,6 +202,17 @@ class OCPCostIn(_Input):
     tracking: list[dict[str, Any]] = Field(default_factory=list)
 
 
+class OCPCompareInverseIn(_Input):
+    """The DAE inverse-dynamics answer to compare an OCP with a path against: the OCP's
+    ``path`` (all of it) plus ``extra`` constraints that resolve the redundancy (e.g. a
+    fixed orientation), solved with the robot's joints as they are; the OCP starts from its
+    initial state, so that the DAE answer is one of the OCP's feasible motions."""
+
+    extra: list[dict[str, Any]] = Field(default_factory=list)
+    q_guess: dict[str, float] = Field(default_factory=dict)
+    stabilization: Positive = 5.0
+
+
 class OCPProblemFileIn(_Input):
     """An optimal-control problem file (see flexoc.ocp.OCP for the meaning of each key)."""
 
@@ -233,6 +244,7 @@ class OCPProblemFileIn(_Input):
     guess_task: dict[str, Any] | None = None
     guess_extra: list[dict[str, Any]] = Field(default_factory=list)
     compare_rigid: bool = False
+    compare_inverse: OCPCompareInverseIn | None = None
     settle: NonNegative = 0.0
     solver_options: dict[str, Any] = Field(default_factory=dict)
 
@@ -257,6 +269,12 @@ class OCPProblemFileIn(_Input):
         if self.path_stabilization is not None and self.torque_form != "collocation":
             raise ValueError("path_stabilization imposes the path at every collocation point and needs "
                              "torque_form: collocation")
+        if self.compare_inverse is not None:
+            if not self.path:
+                raise ValueError("compare_inverse needs a path (the task the DAE inverse and the OCP share)")
+            if self.initial:
+                raise ValueError("compare_inverse: the OCP starts from the DAE answer's initial state; remove "
+                                 f"initial ({sorted(self.initial)})")
         if self.guess == "inverse" and self.guess_task is None:
             raise ValueError("guess: inverse needs guess_task (and guess_extra) describing the path to invert")
         return self
@@ -281,6 +299,8 @@ class OCPProblemSpec:
     compare_rigid: bool
     settle: float
     minimum_time: bool = False
+    compare_inverse: Any = None
+    """None, or {"extra": (Task, ...), "q_guess": {...}, "stabilization": λ} (see OCPCompareInverseIn)."""
 
 
 @dataclass(frozen=True)
@@ -438,6 +458,12 @@ def _ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
         path = tuple(task_from_dict(t, f"path.{k}", base) for k, t in enumerate(prob.path, start=1))
         gtask = task_from_dict(prob.guess_task, "guess_task", base) if prob.guess_task else None
         gextra = tuple(task_from_dict(t, f"guess_extra.{k}", base) for k, t in enumerate(prob.guess_extra, 1))
+        cinv = None
+        if prob.compare_inverse is not None:
+            ci = prob.compare_inverse
+            cinv = {"extra": tuple(task_from_dict(t, f"compare_inverse.extra.{k}", base)
+                                   for k, t in enumerate(ci.extra, 1)),
+                    "q_guess": dict(ci.q_guess), "stabilization": ci.stabilization}
     except (ConfigError, KeyError, TypeError) as exc:
         raise ConfigError(f"invalid problem file {file}: {exc}") from None
     opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme", "method",
@@ -446,7 +472,7 @@ def _ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
                                     "torque_scale"})
     opts.update(effort=prob.cost.effort, time_weight=prob.cost.time, vibration=prob.cost.vibration)
     return OCPProblemSpec(prob.name, prob.kind, prob.description, file, base, spec, opts, tracking, path,
-                          prob.guess, gtask, gextra, prob.compare_rigid, prob.settle, prob.minimum_time)
+                          prob.guess, gtask, gextra, prob.compare_rigid, prob.settle, prob.minimum_time, cinv)
 
 
 def _check_inputs(case: Case, file: str, base: Path, k: int) -> None:

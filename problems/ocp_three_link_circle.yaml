@@ -1,0 +1,33 @@
+# Fang et al. (2020), section 3: the three-link arm with flexible joints
+# (configs/paper_three_link.yaml, k = 1330 N·m/rad, n^2 J_r = 5 kg·m^2) runs its end effector
+# once round the circle x = 10 + 5 cos(0.314 t - pi/2), y = 8 + 5 sin(0.314 t - pi/2) (m) in
+# 20 s. Two constraints for three torques: problems/paper_three_link_circle.yaml resolves the
+# redundancy by holding the end effector's heading at 0 (DAE inverse); here it is resolved by
+# minimum effort, 1e-6 ∫|τ|² dt (the weight only brings the cost to order 10).
+#
+# The circle reaches the torques only through the springs: its relative degree is 4, and
+# imposed as y(q_k) = ρ(t_k) at the nodes it is ill-posed on any grid fine enough to resolve
+# the rotors' 16.3 rad/s oscillation (IPOPT does not converge). So it is imposed in its
+# index-reduced form (as the DAE inverse does) at every collocation point, with the torques
+# as collocation polynomials. The OCP starts from the DAE answer's initial state, so the DAE
+# answer is one of its feasible motions; the initial guess is the rigid-joint model's own
+# minimum-effort motion (links as there, motors ahead by the spring deflection it needs) —
+# from the DAE answer itself IPOPT wanders for hundreds of iterations.
+kind: ocp
+name: ocp_three_link_circle
+description: Three-link arm on the paper's circle, redundancy resolved by minimum effort vs the DAE's fixed heading
+robot: ../configs/paper_three_link.yaml
+horizon: 20.0
+intervals: 400
+degree: 4
+path:
+  - {circle: {center: [10.0, 8.0], radius: 5.0, omega: 0.314, phase: "-pi/2", plane: xy}}
+path_stabilization: 5.0
+torque_form: collocation
+cost: {effort: 1.0e-6}
+guess: rigid
+compare_inverse:
+  extra:
+    - {orientation: {axis: z, value: 0.0}}
+  q_guess: {q1_link: 0.3, q2_link: 1.2, q3_link: -1.5}     # elbow up (q2 > 0), as the paper
+settle: 0.0
