@@ -92,8 +92,11 @@ class SweepPlan:
 def load_sweep(source, *, sweep: Mapping | None = None, overrides: Mapping | None = None,
                seed: int | None = None) -> SweepPlan:
     """Read a simulation problem with a ``sweep`` section (or add ``sweep`` to it) and
-    check every swept value once: unknown paths, wrong types and invalid values are
-    reported here as :class:`ConfigError`, naming the file and the sweep key."""
+    check it before anything runs: every case of a grid or list whole (unknown paths,
+    wrong types, values the robot or problem refuses), the metrics against the robot and
+    the horizon, overrides that clash with swept values; errors are :class:`ConfigError`
+    naming the file, the sweep key or case and the value. ``seed`` draws random/LHS
+    samples when the section gives none (default: a fresh seed, recorded)."""
     over = dict(overrides or {})
     if sweep is not None:
         over["sweep"] = sweep.model_dump() if isinstance(sweep, SweepIn) else dict(sweep)
