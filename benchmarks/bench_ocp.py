@@ -1,22 +1,25 @@
-"""Optimal-control benchmark: the vibration-free single-link slew and the tip-tracking OCP.
+"""Optimal-control benchmark: the issue's timing targets, then every shipped OCP problem file.
 
-Prints IPOPT iterations, IPOPT wall time, total time (transcription + IPOPT + IDAS
-re-simulation) and the verification errors of each solve. Targets (issue): the single-link
-slew (>= 100 intervals) in under 3 s, a warm-started re-solve in under 1 s.
-Run:  python benchmarks/bench_ocp.py
+Part 1 (targets, issue 5): the single-link slew with >= 100 intervals in under 3 s in all
+(transcription + IPOPT + IDAS re-simulation, uncompiled), and a warm-started re-solve in
+under 1 s; the same slew with the NLP compiled (CasADi JIT) for reference.
+Part 2: ``flexoc run`` of each problems/ocp_*.yaml (rigid-model or DAE comparison, replays
+and figures included): IPOPT iterations and wall time, total wall time, verification.
+The 20-s three-link circle takes minutes; ``--quick`` skips it.
+Run:  python benchmarks/bench_ocp.py [--quick]
 """
 
+import glob
+import sys
+import tempfile
 import time
 from math import pi
 
 import flexoc
-from flexoc.tasks import Coordinate
+from flexoc.problems import run_problem
 
 CONFIG = "configs/paper_single_link.yaml"
-# problems/ocp_single_link_slew.yaml (3 bending modes from the config)
-SLEW = dict(horizon=2.0, degree=3, final={"q1_link": pi / 2, "q1_motor": pi / 2}, rest_to_rest=True, effort=1.0)
-# problems/ocp_tip_tracking.yaml
-LAW = "0.6*(0 if t < 1 else (1 if t > 3 else ((t-1)/2)**4*(35 - 84*((t-1)/2) + 70*((t-1)/2)**2 - 20*((t-1)/2)**3)))"
+SLEW = dict(horizon=2.0, final={"q1_link": pi / 2, "q1_motor": pi / 2}, rest_to_rest=True, effort=1.0)
 
 
 def timed(ocp, guess=None):
@@ -25,44 +28,61 @@ def timed(ocp, guess=None):
     return traj, stats, time.perf_counter() - t0
 
 
-def main():
-    slew_robot = flexoc.load_robot(CONFIG, overrides={"joints.1.stiffness": 50.0})
-    track_robot = flexoc.load_robot(CONFIG, overrides={"joints.1.stiffness": 200.0, "links.1.modes.bending_y": 2})
+def targets():
+    robot = flexoc.load_robot(CONFIG, overrides={"joints.1.stiffness": 50.0})
     rows = []
-
-    traj200, s, wall = timed(flexoc.OCP(slew_robot, intervals=200, **SLEW))
-    rows.append(("slew, 200 intervals (problem file)", s, wall))
-    _, s, wall = timed(flexoc.OCP(slew_robot, intervals=100, **SLEW))
-    rows.append(("slew, 100 intervals", s, wall))
-    _, s, wall = timed(flexoc.OCP(slew_robot, intervals=200, **SLEW), guess=traj200)
-    rows.append(("slew, 200 intervals, warm start", s, wall))
-    _, s, wall = timed(flexoc.OCP(track_robot, 4.0, intervals=100, degree=3, rest_to_rest=True, effort=1e-3,
-                                  tracking=[(Coordinate(axis="y", value=LAW), 1e4)]))
-    rows.append(("tip tracking, 100 intervals", s, wall))
-    # the same slew with the NLP compiled (CasADi JIT): the solver is kept on the problem,
-    # so the warm re-solve skips the compilation
+    for N, d in ((100, 3), (200, 3), (200, 4)):
+        pb = flexoc.OCP(robot, intervals=N, degree=d, **SLEW)
+        traj, s, wall = timed(pb)
+        rows.append((f"slew, {N} intervals, degree {d}" + (" (file)" if d == 4 else ""), s, wall))
+        _, s, wall = timed(pb, guess=traj)
+        rows.append((f"slew, {N} × {d}, warm re-solve", s, wall))
     jit = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
-    pb = flexoc.OCP(slew_robot, intervals=200, solver_options=jit, **SLEW)
+    pb = flexoc.OCP(robot, intervals=200, degree=3, solver_options=jit, **SLEW)
     trj, s, wall = timed(pb)
-    rows.append(("slew 200, jit (compilation incl.)", s, wall))
+    rows.append(("slew 200 × 3, jit (compilation incl.)", s, wall))
     _, s, wall = timed(pb, guess=trj)
-    rows.append(("slew 200, jit, warm re-solve", s, wall))
+    rows.append(("slew 200 × 3, jit, warm re-solve", s, wall))
 
-    print(f"{'problem':<36s}{'status':>24s}{'iter':>6s}{'IPOPT s':>9s}{'total s':>9s}"
+    print(f"{'problem':<40s}{'status':>24s}{'iter':>6s}{'IPOPT s':>9s}{'total s':>9s}"
           f"{'err rad':>10s}{'err m':>10s}{'verified':>10s}")
     for name, s, wall in rows:
-        print(f"{name:<36s}{s.return_status:>24s}{s.iterations:>6d}{s.wall_time:>9.3f}{wall:>9.3f}"
+        print(f"{name:<40s}{s.return_status:>24s}{s.iterations:>6d}{s.wall_time:>9.3f}{wall:>9.3f}"
               f"{s.resimulation_error_rad:>10.1e}{s.resimulation_error_m:>10.1e}{str(s.verified):>10s}")
-
-    cold = min(wall for name, s, wall in rows[:2])
-    warm = min(rows[2][2], rows[5][2])
-    ok = all(s.verified for _, s, _ in rows)
+    cold = min(wall for name, s, wall in rows if "warm" not in name and "jit" not in name)
+    warm = min(wall for name, s, wall in rows if "warm" in name and "jit" not in name)
     print(f"\ntarget: single-link slew (>= 100 intervals) under 3 s — {'met' if cold < 3.0 else 'NOT met'} "
-          f"(fastest uncompiled {cold:.2f} s total, graph construction and re-simulation included; "
-          f"compiled IPOPT time {rows[4][1].wall_time:.2f} s after {rows[4][2] - rows[4][1].wall_time:.0f} s of "
-          "compilation)")
-    print(f"target: warm-started re-solve under 1 s — {'met' if warm < 1.0 else 'NOT met'} ({warm:.2f} s total)")
-    print(f"all solutions verified by re-simulation: {ok}")
+          f"(fastest uncompiled {cold:.2f} s total, graph construction and re-simulation included)")
+    print(f"target: warm-started re-solve under 1 s — {'met' if warm < 1.0 else 'NOT met'} "
+          f"({warm:.2f} s total, uncompiled; compiled {rows[-1][2]:.2f} s)")
+
+
+def problem_files(quick):
+    print(f"\n{'problem file':<36s}{'iter':>6s}{'IPOPT s':>9s}{'total s':>9s}{'err rad':>10s}{'err m':>10s}"
+          f"{'verified':>10s}  notes")
+    for path in sorted(glob.glob("problems/ocp_*.yaml")):
+        if quick and "three_link" in path:
+            print(f"{path:<36s}  (skipped: --quick)")
+            continue
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            s = run_problem(path, out_dir=out, progress=False, log=lambda *a: None)
+            wall = time.perf_counter() - t0
+        o = s["ocp"]
+        notes = []
+        if "optimal_torques" in s and "energy_at_T_J" in s["optimal_torques"]:
+            notes.append(f"energy at T {s['optimal_torques']['energy_at_T_J']:.1e} J")
+        if "effort_ratio_to_inverse" in o:
+            notes.append(f"effort {o['effort_ratio_to_inverse']:.3f} × DAE, path {o['path_error_nodes_max_m']:.1e} m")
+        if "minimum_time_trials" in s:
+            notes.append(f"T* = {o['horizon']:.4f} s, {len(s['minimum_time_trials'])} trials (iter/IPOPT: last)")
+        print(f"{path:<36s}{o['iterations']:>6d}{o['wall_time']:>9.2f}{wall:>9.2f}{o['resimulation_error_rad']:>10.1e}"
+              f"{o['resimulation_error_m']:>10.1e}{str(o['verified']):>10s}  {'; '.join(notes)}")
+
+
+def main():
+    targets()
+    problem_files("--quick" in sys.argv[1:])
 
 
 if __name__ == "__main__":

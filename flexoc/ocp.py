@@ -31,7 +31,13 @@ class OCP:
     ----------
     horizon : final time T (s); with ``free_time`` the initial guess, bounded by ``time_bounds``.
     intervals, degree, scheme : N grid intervals, collocation degree d, "radau" | "legendre".
-    method : "collocation" (multiple shooting is not implemented yet).
+    method : "collocation" or "shooting" — multiple shooting: the states at the nodes are the
+        variables, each interval is integrated by CVODES (the ODE with the articulated-body
+        forward dynamics, rtol 1e-10, with sensitivities) and IPOPT uses a limited-memory
+        Hessian; path equalities and state bounds at the nodes. (IDAS is not offered: on the
+        implicit DAE it fails in IDACalcIC — IDA_LINESEARCH_FAIL — on a flexible link even
+        from exactly consistent accelerations, and CasADi cannot start it without IDACalcIC
+        from initial derivatives that depend on the NLP variables.) Slow on flexible robots.
     initial : {coordinate or "v_"+coordinate: value}; unnamed states start at the robot's
         q0 and at rest.
     final : {coordinate or "v_"+coordinate: value} at t = T.
@@ -97,9 +103,11 @@ class OCP:
         if self.path_stabilization is not None and self.torque_form != "collocation":
             raise ModelError("`path_stabilization` imposes the path at every collocation point, which needs as "
                              "many torque values: set torque_form='collocation'")
-        if self.method != "collocation":
-            raise ModelError(f"`method`: found {self.method!r}; only 'collocation' is available in this release "
-                             "(multiple shooting with IDAS is not implemented yet)")
+        if self.method not in ("collocation", "shooting"):
+            raise ModelError(f"`method` must be 'collocation' or 'shooting', got {self.method!r}")
+        if self.method == "shooting" and (self.torque_form != "linear" or self.path_stabilization is not None):
+            raise ModelError("`method='shooting'` integrates piecewise-linear torques: torque_form must be 'linear' "
+                             "and path_stabilization None (use collocation for those)")
         if not (isinstance(self.intervals, int) and self.intervals >= 1):
             raise ModelError(f"`intervals` must be a positive integer, got {self.intervals!r}")
         if not 1 <= self.degree <= 9:
@@ -248,8 +256,10 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     if stabilised:
         stab_path = _stabilised_path(robot, pb.path, pb.path_stabilization, x_start)
     # ---------------------------------------------------------------- the NLP (MX, mapped)
+    shooting = pb.method == "shooting"
+    ncol = 0 if shooting else N * d          # collocation states (none in multiple shooting)
     X = ca.MX.sym("X", nx, N + 1)
-    XC = ca.MX.sym("XC", nx, N * d)
+    XC = ca.MX.sym("XC", nx, ncol)
     Uscaled = ca.MX.sym("U", nu, N + 1)     # the NLP's torque variables: τ / torque scale
     U = tscale * Uscaled
     T = ca.MX.sym("T") if pb.free_time else ca.MX(pb.horizon)
@@ -269,8 +279,13 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
             A1[k, k * d:(k + 1) * d] = tau_c[1:]
         UC = U[:, :N] @ ca.sparsify(ca.DM(A0)) + U[:, 1:] @ ca.sparsify(ca.DM(A1))
         # (sparse matrices: dense ones would make every torque depend on every other one)
-    # interval k uses the columns k·d … k·d + d − 1 of XC and UC
-    defect, xend, costs = interval.map(N)(X[:, :N], XC, UC, ca.repmat(hk, 1, N), tk)
+    if shooting:
+        F = _shooting_integrator(pb, robot)
+        out = F.map(N)(x0=X[:, :N], p=ca.vertcat(U[:, :N], U[:, 1:], ca.repmat(hk, 1, N), tk))
+        defect, xend, costs = ca.MX(0, 1), out["xf"], out["qf"]
+    else:
+        # interval k uses the columns k·d … k·d + d − 1 of XC and UC
+        defect, xend, costs = interval.map(N)(X[:, :N], XC, UC, ca.repmat(hk, 1, N), tk)
     if stabilised:
         # the index-reduced form at every collocation point: it involves the torques there
         # algebraically (well conditioned); with the initial state consistent, the path holds
@@ -331,8 +346,8 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     ulo, uhi = (np.full(nu, -inf), np.full(nu, inf)) if pb.torque_bounds is None else \
         _bounds(pb.torque_bounds, nu, "torque_bounds")
     nUC = N * d if pb.torque_form == "collocation" else 0
-    lbw = np.r_[Xlo.ravel(order="F"), np.tile(xlo, N * d), np.tile(ulo / tscale, N + 1 + nUC)]
-    ubw = np.r_[Xhi.ravel(order="F"), np.tile(xhi, N * d), np.tile(uhi / tscale, N + 1 + nUC)]
+    lbw = np.r_[Xlo.ravel(order="F"), np.tile(xlo, ncol), np.tile(ulo / tscale, N + 1 + nUC)]
+    ubw = np.r_[Xhi.ravel(order="F"), np.tile(xhi, ncol), np.tile(uhi / tscale, N + 1 + nUC)]
     if pb.free_time:
         lbw, ubw = np.r_[lbw, pb.time_bounds[0]], np.r_[ubw, pb.time_bounds[1]]
 
@@ -355,7 +370,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         Xg = x_start[:, None] + (x_end_guess - x_start)[:, None] * s[None, :]
         XCg = x_start[:, None] + (x_end_guess - x_start)[:, None] * (tcol / T0)[None, :]
         Ug, UCg = np.zeros((nu, N + 1)), np.zeros((nu, N * d))
-    w0 = np.r_[Xg.ravel(order="F"), XCg.ravel(order="F"), (Ug / tscale).ravel(order="F")]
+    w0 = np.r_[Xg.ravel(order="F"), XCg.ravel(order="F")[:nx * ncol], (Ug / tscale).ravel(order="F")]
     if nUC:
         w0 = np.r_[w0, (UCg / tscale).ravel(order="F")]
     if pb.free_time:
@@ -365,6 +380,9 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     nlp = {"x": wsym, "f": J, "g": ca.vertcat(*g)}
     opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": 1000, "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-9}
+    if shooting:
+        # exact Hessians would need second-order sensitivities of the integrator
+        opts["ipopt.hessian_approximation"] = "limited-memory"
     # CasADi's own nlpsol options pass as they are, everything else goes to IPOPT
     casadi_keys = {"expand", "jit", "compiler", "jit_options", "print_time", "verbose_init", "calc_lam_p"}
     opts.update({k if k.startswith("ipopt.") or k in casadi_keys else f"ipopt.{k}": v
@@ -383,7 +401,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     wall = time.perf_counter() - wall
     st = solver.stats()
     wopt = np.array(sol["x"]).ravel()
-    nX, nXC = nx * (N + 1), nx * N * d
+    nX, nXC = nx * (N + 1), nx * ncol
     Xs = wopt[:nX].reshape(nx, N + 1, order="F")
     Us = tscale * wopt[nX + nXC:nX + nXC + nu * (N + 1)].reshape(nu, N + 1, order="F")
     nU = nX + nXC + nu * (N + 1)
@@ -412,6 +430,31 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         return traj, stats
     _verify(traj, stats, verify_tol)
     return traj, stats
+
+
+def _shooting_integrator(pb, robot):
+    """One interval of multiple shooting on s ∈ [0, 1] (t = t0 + s h): x' = h f(x, τ(s)) with
+    τ linear from U0 to U1, and the cost's integrand as quadrature. Function (x0, p) -> (xf,
+    qf) with p = (U0, U1, h, t0); the interval's clock s is a state (s' = 1). The quadrature
+    is in the error test (quad_err_con): without it, its sensitivities were off by up to
+    50 % (checked against finite differences) and IPOPT could not converge."""
+    nq, nu = robot.nq, robot.nu
+    q, v, s = ca.SX.sym("q", nq), ca.SX.sym("v", nq), ca.SX.sym("s")
+    U0, U1, h, t0 = ca.SX.sym("U0", nu), ca.SX.sym("U1", nu), ca.SX.sym("h"), ca.SX.sym("t0")
+    u = U0 + s * (U1 - U0)
+    quad = 0
+    if pb.effort:
+        quad += pb.effort * ca.sumsqr(u)
+    for task, weight in pb.tracking:
+        quad += weight * ca.sumsqr(task.output(robot, q) - task.reference(t0 + s * h))
+    p = ca.vertcat(U0, U1, h, t0)
+    x = ca.vertcat(q, v, s)
+    opts = {"abstol": 1e-12, "reltol": 1e-10, "quad_err_con": True}
+    x0 = ca.SX.sym("x0", 2 * nq)
+    a = robot.functions["forward_dynamics"](q, v, u, robot.p0)
+    dae = {"x": x, "p": p, "ode": ca.vertcat(h * v, h * a, 1), "quad": h * quad}
+    out = ca.integrator("interval_cvodes", "cvodes", dae, 0.0, 1.0, opts)(x0=ca.vertcat(x0, 0), p=p)
+    return ca.Function("interval", [x0, p], [out["xf"][:2 * nq], out["qf"]], ["x0", "p"], ["xf", "qf"])
 
 
 def _stabilised_path(robot, tasks, lam, x0):

@@ -1,7 +1,8 @@
 # Fang et al. (2020), section 3: the three-link arm with flexible joints
 # (configs/paper_three_link.yaml, k = 1330 N·m/rad, n^2 J_r = 5 kg·m^2) runs its end effector
-# once round the circle x = 10 + 5 cos(0.314 t - pi/2), y = 8 + 5 sin(0.314 t - pi/2) (m) in
-# 20 s. Two constraints for three torques: problems/paper_three_link_circle.yaml resolves the
+# along the circle x = 10 + 5 cos(0.314 t - pi/2), y = 8 + 5 sin(0.314 t - pi/2) (m) — here
+# the first quarter, 5 s (the paper: once round in 20 s; see below). Two constraints for three
+# torques: problems/paper_three_link_circle.yaml resolves the
 # redundancy by holding the end effector's heading at 0 (DAE inverse); here it is resolved by
 # minimum effort, 1e-6 ∫|τ|² dt (the weight only brings the cost to order 10).
 #
@@ -13,13 +14,19 @@
 # answer is one of its feasible motions; the initial guess is the rigid-joint model's own
 # minimum-effort motion (links as there, motors ahead by the spring deflection it needs) —
 # from the DAE answer itself IPOPT wanders for hundreds of iterations.
+#
+# Grid: the rotors oscillate at 16.3 rad/s against the springs; the re-simulation agrees to
+# 1e-4 rad only with h <= 0.02 s (h = 0.04 s: 1.5e-3 rad). The whole 20-s circle on 200
+# intervals (h = 0.1 s) converges in 22 IPOPT iterations to 0.382 x the DAE answer's effort
+# but is not verified (the rotors drift 0.11 rad); on the verifiable grid (1000 intervals)
+# it was not run to the end — hence the quarter circle, 10 iterations, ~25 s of IPOPT.
 kind: ocp
 name: ocp_three_link_circle
 description: Three-link arm on the paper's circle, redundancy resolved by minimum effort vs the DAE's fixed heading
 robot: ../configs/paper_three_link.yaml
-horizon: 20.0
-intervals: 400
-degree: 4
+horizon: 5.0
+intervals: 250
+degree: 3
 path:
   - {circle: {center: [10.0, 8.0], radius: 5.0, omega: 0.314, phase: "-pi/2", plane: xy}}
 path_stabilization: 5.0

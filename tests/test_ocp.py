@@ -222,24 +222,17 @@ def test_slew_problem_ends_with_less_than_1e_8_joule(tmp_path):
 
 
 def test_three_link_circle_by_minimum_effort(tmp_path):
-    """problems/ocp_three_link_circle.yaml on the first 2 s of the circle (100 intervals,
-    degree 3 — the shipped 20-s file takes minutes): the minimum-effort motion stays on the
-    circle to 1e-6 m (optimiser at the nodes, and the IDAS re-simulation of its torques on
-    the output grid; measured 1.2e-8 and 3.0e-8 m), agrees with its re-simulation to 1e-4
-    rad / 1e-4 m (verified), and costs no more than the fixed-heading DAE answer, which
-    starts from the same state and is one of its feasible motions (measured: 1.4 % of it —
-    over 2 s the DAE answer keeps the springs wound up by up to 3.3 rad, the minimum-effort
-    one lets the rotors unwind them and steers the heading instead)."""
+    """problems/ocp_three_link_circle.yaml (the first quarter of the paper's circle, 5 s):
+    the minimum-effort motion stays on the circle to 1e-6 m (optimiser at the nodes, and the
+    IDAS re-simulation of its torques on the output grid; measured 9.6e-8 and ~1e-7 m),
+    agrees with its re-simulation to 1e-4 rad / 1e-4 m (verified; measured 7.9e-5 rad),
+    and costs no more than the fixed-heading DAE answer, which starts from the same state and
+    is one of its feasible motions (measured: 0.227 of it)."""
     import json
 
-    import yaml
+    from flexoc.cli import main
 
-    from flexoc.problems import run_problem
-
-    spec = yaml.safe_load(open("problems/ocp_three_link_circle.yaml"))
-    spec["robot"] = str(__import__("pathlib").Path("configs/paper_three_link.yaml").resolve())
-    spec.update(horizon=2.0, intervals=100, degree=3)
-    run_problem(spec, out_dir=tmp_path, progress=False, log=lambda *a: None)
+    assert main(["run", "problems/ocp_three_link_circle.yaml", "--out", str(tmp_path), "--quiet"]) == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     o = s["ocp"]
     assert o["success"] and o["verified"]
@@ -249,3 +242,26 @@ def test_three_link_circle_by_minimum_effort(tmp_path):
     assert o["effort_N2m2s"] <= s["inverse_reference"]["effort_N2m2s"]
     assert s["inverse_reference"]["path_error_max_m"] < 1e-6
     assert (tmp_path / "heading.png").exists() and (tmp_path / "path_error.png").exists()
+
+
+def test_multiple_shooting_agrees_with_collocation_and_the_cubic():
+    """method='shooting' (CVODES per interval, limited-memory IPOPT) on the double
+    integrator: the same optimum as collocation and as the analytic cubic — angles to 1e-6
+    (measured 6e-11), torques to 1e-6 (measured 4e-9; CVODES at rtol 1e-10), cost to 1e-8
+    relative."""
+    J, T, thf = 0.5, 2.0, 1.0
+    robot = flexoc.load_robot({"name": "di", "joints": [{"rotor_inertia": J}],
+                               "links": [{"rigid": True, "length": 1.0, "mass": 1e-12}]})
+    runs = {m: solve_ocp(OCP(robot, horizon=T, intervals=20, final={"q1": thf}, rest_to_rest=True, effort=1.0,
+                             method=m)) for m in ("collocation", "shooting")}
+    (tc, sc), (ts, ss) = runs["collocation"], runs["shooting"]
+    assert ss.success and ss.verified
+    t = ts.t
+    assert np.max(np.abs(ts.column("q1") - thf * (3 * (t / T) ** 2 - 2 * (t / T) ** 3))) < 1e-6
+    assert np.max(np.abs(ts.tau[:, 0] - J * thf * (6 / T**2 - 12 * t / T**3))) < 1e-6
+    assert np.max(np.abs(ts.tau - tc.tau)) < 1e-6
+    assert ss.cost == pytest.approx(sc.cost, rel=1e-8)
+    with pytest.raises(flexoc.ModelError, match="shooting"):
+        OCP(robot, horizon=T, effort=1.0, method="shooting", torque_form="collocation")
+    with pytest.raises(flexoc.ModelError, match="method"):
+        OCP(robot, horizon=T, effort=1.0, method="pseudospectral")

@@ -228,7 +228,7 @@ class OCPProblemFileIn(_Input):
     intervals: int = Field(100, ge=1, le=5000)
     degree: int = Field(3, ge=1, le=9)
     scheme: Literal["radau", "legendre"] = "radau"
-    method: Literal["collocation"] = "collocation"     # multiple shooting: not implemented yet
+    method: Literal["collocation", "shooting"] = "collocation"     # shooting: CVODES per interval
     initial: dict[str, float] = Field(default_factory=dict)
     final: dict[str, float] = Field(default_factory=dict)
     rest_to_rest: bool = False
