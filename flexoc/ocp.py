@@ -64,8 +64,8 @@ class OCP:
     torque_scale : N·m, the order of magnitude of the torques. IPOPT works with τ / scale
         and with the equations of motion divided by it, so that a robot needing kN·m
         (the paper's three-link arm) is as well conditioned as one needing N·m. None: the
-        largest finite torque bound, else the largest torque of the initial guess rounded
-        up to a power of ten, else 1.
+        largest finite torque bound, else 1 (the problem alone decides, so that a re-solve
+        from another guess reuses the solver — and its compiled code).
     """
 
     robot: Robot
@@ -222,7 +222,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     for name, val in pb.final.items():
         fixed_end[_state_index(robot, name, "final")] = float(val)
     deflection_end = [i for i in range(nu) if pb.rest_to_rest and robot.spec.joints[i].flexible]
-    tscale = _torque_scale(pb, guess)
+    tscale = _torque_scale(pb)
 
     # ---------------------------------------------------------------- one interval
     Xk = ca.SX.sym("Xk", nx)
@@ -496,9 +496,8 @@ def _stabilised_path(robot, tasks, lam, x0):
     return fun
 
 
-def _torque_scale(pb, guess):
-    """The problem's torque scale (N·m): given, else the largest finite torque bound, else
-    the guess's largest torque rounded up to a power of ten, else 1."""
+def _torque_scale(pb):
+    """The problem's torque scale (N·m): given, else the largest finite torque bound, else 1."""
     if pb.torque_scale is not None:
         return float(pb.torque_scale)
     if pb.torque_bounds is not None:
@@ -506,10 +505,6 @@ def _torque_scale(pb, guess):
         b = b[np.isfinite(b) & (b > 0)]
         if b.size:
             return float(b.max())
-    if guess is not None and guess.tau.size:
-        m = float(np.max(np.abs(guess.tau)))
-        if np.isfinite(m) and m > 0:
-            return float(10.0 ** max(0, np.ceil(np.log10(m))))
     return 1.0
 
 
