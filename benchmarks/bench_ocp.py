@@ -53,8 +53,10 @@ def targets():
     warm = min(wall for name, s, wall in rows if "warm" in name and "jit" not in name)
     print(f"\ntarget: single-link slew (>= 100 intervals) under 3 s — {'met' if cold < 3.0 else 'NOT met'} "
           f"(fastest uncompiled {cold:.2f} s total, graph construction and re-simulation included)")
-    print(f"target: warm-started re-solve under 1 s — {'met' if warm < 1.0 else 'NOT met'} "
-          f"({warm:.2f} s total, uncompiled; compiled {rows[-1][2]:.2f} s)")
+    jit_warm = rows[-1][2]
+    print(f"target: warm-started re-solve under 1 s — uncompiled {'met' if warm < 1.0 else 'NOT met'} "
+          f"({warm:.2f} s total), compiled {'met' if jit_warm < 1.0 else 'NOT met'} ({jit_warm:.2f} s total; "
+          "the compiled solver is kept on the OCP object)")
 
 
 def problem_files(quick):
