@@ -32,7 +32,7 @@ path:
 path_stabilization: 5.0
 torque_form: collocation
 cost: {effort: 1.0e-6}
-torque_scale: 1.0e4        # N·m: the torques reach 3.4 kN·m; IPOPT works with τ / 1e4
+torque_scale: 1.0e+4        # N·m: the torques reach 3.4 kN·m; IPOPT works with τ / 1e4
 guess: rigid
 compare_inverse:
   extra:
