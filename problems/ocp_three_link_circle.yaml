@@ -18,8 +18,10 @@
 # Grid: the rotors oscillate at 16.3 rad/s against the springs; the re-simulation agrees to
 # 1e-4 rad only with h <= 0.02 s (h = 0.04 s: 1.5e-3 rad). The whole 20-s circle on 200
 # intervals (h = 0.1 s) converges in 22 IPOPT iterations to 0.382 x the DAE answer's effort
-# but is not verified (the rotors drift 0.11 rad); on the verifiable grid (1000 intervals)
-# it was not run to the end — hence the quarter circle, 10 iterations, ~25 s of IPOPT.
+# but is not verified (the rotors drift 0.11 rad). With horizon: 20.0, intervals: 1000 it is:
+# 54 iterations, 508 s of IPOPT (9.7 min in all), re-simulation within 3.7e-5 rad / 1.3e-7 m,
+# circle within 2.4e-8 m at the nodes, effort 0.382 x the DAE answer's. This file keeps the
+# quarter circle (10 iterations, ~25 s of IPOPT) so that it runs in the tests.
 kind: ocp
 name: ocp_three_link_circle
 description: Three-link arm on the paper's circle, redundancy resolved by minimum effort vs the DAE's fixed heading
