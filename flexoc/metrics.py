@@ -80,9 +80,7 @@ def settling_time(t: np.ndarray, y: np.ndarray, band: float, target: float = 0.0
 def _signal(robot, signal, where):
     from .trajectory import Trajectory
 
-    nq = robot.nq
-    probe = Trajectory(np.zeros(1), np.zeros((1, nq)), np.zeros((1, nq)), np.zeros((1, nq)),
-                       np.zeros((1, robot.nu)), robot.coordinates, robot=robot)
+    probe = Trajectory.at_rest(robot, samples=1)
     names = probe.columns()
     try:
         probe.column(signal)         # also takes q<i>_motor / q<i>_link for a rigid joint's q<i>

@@ -29,7 +29,6 @@ def plot_cases(trajectories: dict, plot: dict, path: str | Path) -> Path:
     ``trajectories`` maps a case label to its Trajectory. Written atomically as PNG
     (or PDF/SVG by extension).
     """
-    import io
 
     import matplotlib
 
@@ -53,11 +52,7 @@ def plot_cases(trajectories: dict, plot: dict, path: str | Path) -> Path:
     ax.grid(True, alpha=0.3)
     if len(trajectories) * len(ys) > 1:
         ax.legend(fontsize=8)
-    buf = io.BytesIO()
-    fmt = Path(path).suffix.lstrip(".") or "png"
-    fig.savefig(buf, format=fmt, dpi=120)
-    plt.close(fig)
-    return write_atomically(path, buf.getvalue())
+    return _save(fig, path)
 
 
 def _save(fig, path):

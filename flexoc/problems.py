@@ -137,8 +137,7 @@ def _check_plot_series(problem: Problem, robots: dict) -> None:
 
     for case in problem.cases:
         robot = robots[case.name]
-        empty = Trajectory(np.zeros(0), np.zeros((0, robot.nq)), np.zeros((0, robot.nq)), np.zeros((0, robot.nq)),
-                           np.zeros((0, robot.nu)), robot.coordinates, robot=robot)
+        empty = Trajectory.at_rest(robot)
         names = empty.columns()
         for k, plot in enumerate(problem.plots, start=1):
             if plot.get("cases") and case.name not in plot["cases"]:

@@ -118,18 +118,11 @@ def load_sweep(source, *, sweep: Mapping | None = None, overrides: Mapping | Non
     paths = spec.paths()
     base = problem.cases[0].robot_spec
     where = f"invalid sweep in {file}"
-    parametric = []
     for path in paths:
         if path == "parameters" or path.split(".")[0] in ("sweep", "cases", "kind", "robot", "name"):
             raise ConfigError(f"{where}: sweep path {path!r} cannot vary; sweep robot values (joints.<i>.<key>, "
                               "links.<i>.<key>, gravity) or problem values (t_final, solver.rtol, torque.1.to, ...)")
-        if not _is_robot_path(path):
-            continue
-        try:
-            base.with_values({"parameters": list(dict.fromkeys([*base.parameters, path]))})
-            parametric.append(path)
-        except ConfigError:
-            pass                      # not a parameter form (or a rigid joint's): a structural value
+    parametric = _parameter_paths(base, [p for p in paths if _is_robot_path(p)])
     swept = [k for k in (overrides or {}) if k in paths]
     if swept:
         raise ConfigError(f"{where}: the override(s) {', '.join(swept)} (--set) set value(s) the sweep varies; "
@@ -184,6 +177,25 @@ def _check_case(values, base, source, over, problems, label):
             spec.with_values(robot_vals)
     except ConfigError as exc:
         raise ConfigError(f"{label} is not valid:\n{exc}") from None
+
+
+def _parameter_paths(spec, paths) -> list:
+    """The paths that ``spec`` accepts as symbolic parameters besides its own (stiffness of a
+    flexible joint: yes; of a rigid one, a length, a mode count: no, those are structural)."""
+    accepted = []
+    for path in paths:
+        if path in spec.parameters:
+            continue
+        try:
+            spec.with_values({"parameters": [*spec.parameters, *accepted, path]})
+            accepted.append(path)
+        except ConfigError:
+            pass
+    return accepted
+
+
+def _counts(rows) -> dict:
+    return {s: sum(1 for r in rows.values() if r.get("status") == s) for s in STATUSES}
 
 
 def _is_robot_path(path: str) -> bool:
@@ -251,16 +263,9 @@ class _Worker:
         if key not in self._models:
             base = problem.cases[0].robot_spec
             shaped = base.with_values(structural) if structural else base
-            params = list(base.parameters)
-            for path in sorted(self.parametric):     # those the structure still has (a rigid joint: no k)
-                if path in structural or path in params:
-                    continue
-                try:
-                    shaped.with_values({"parameters": [*params, path]})
-                    params.append(path)
-                except ConfigError:
-                    pass
-            robot = Robot(shaped.with_values({"parameters": params}))
+            # the parameters this structure still has (a joint made rigid has no k)
+            extra = _parameter_paths(shaped, [p for p in sorted(self.parametric) if p not in structural])
+            robot = Robot(shaped.with_values({"parameters": [*shaped.parameters, *extra]}))
             metrics = [make_metric(e, robot, base_dir=problem.base_dir, t_final=problem.t_final)
                        for e in self.payload["metrics"]]
             self._models[key] = (robot, metrics)
@@ -541,7 +546,7 @@ def run_sweep(plan: SweepPlan, out_dir=None, *, workers: int | None = None, sche
                 f"are in {out / TABLE}; run the same command again to resume")
         raise
     bar.close()
-    counts = {s: sum(1 for r in rows.values() if r.get("status") == s) for s in STATUSES}
+    counts = _counts(rows)
     if out is not None:
         files = write_table(rows, columns, out)
         files.append(_write_sidecar(plan, out, rows, state="complete", workers=workers, scheduler=scheduler))
@@ -586,7 +591,7 @@ def _resume(plan: SweepPlan, out: Path, columns: list, resume: bool, log):
 
 
 def _write_sidecar(plan, out, rows, *, state, workers, scheduler) -> Path:
-    counts = {s: sum(1 for r in rows.values() if r.get("status") == s) for s in STATUSES}
+    counts = _counts(rows)
     meta = {"problem": plan.problem.name, "source": plan.problem.source, "state": state,
             "fingerprint": plan.fingerprint, "seed": plan.seed, "cases": len(plan.cases), "done": len(rows),
             "counts": counts, "paths": list(plan.paths), "parametric": list(plan.parametric),

@@ -84,6 +84,12 @@ class Trajectory:
         #: further named series (K,) stored with the trajectory, e.g. a constraint residual
         self.extra = {k: np.asarray(v, dtype=float).ravel() for k, v in (extra or {}).items()}
 
+    @classmethod
+    def at_rest(cls, robot, samples: int = 0) -> Trajectory:
+        """``samples`` zero states of ``robot`` (0: none): its series names, without a run."""
+        z = np.zeros((samples, robot.nq))
+        return cls(np.zeros(samples), z, z, z, np.zeros((samples, robot.nu)), robot.coordinates, robot=robot)
+
     def __repr__(self):
         return (f"Trajectory(success={self.success}, t=[{self.t[0] if len(self.t) else 0:g} .. "
                 f"{self.t[-1] if len(self.t) else 0:g}] ({len(self.t)} samples), message={self.message!r})")

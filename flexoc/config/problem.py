@@ -281,15 +281,27 @@ class OCPProblemFileIn(_Input):
 
 
 @dataclass(frozen=True)
-class OCPProblemSpec:
-    """A validated optimal-control problem file."""
+class _FileSpec:
+    """What every validated problem file has: its name and kind, and where it came from."""
 
     name: str
     kind: str
     description: str
     source: str
     base_dir: Path
+
+
+@dataclass(frozen=True)
+class _RobotFileSpec(_FileSpec):
+    """A problem of one robot (inverse dynamics, optimal control)."""
+
     robot_spec: RobotSpec
+
+
+@dataclass(frozen=True)
+class OCPProblemSpec(_RobotFileSpec):
+    """A validated optimal-control problem file."""
+
     options: dict
     tracking: tuple
     path: tuple
@@ -304,15 +316,9 @@ class OCPProblemSpec:
 
 
 @dataclass(frozen=True)
-class InverseProblemSpec:
+class InverseProblemSpec(_RobotFileSpec):
     """A validated inverse-dynamics problem: robot, task, options and what to apply."""
 
-    name: str
-    kind: str
-    description: str
-    source: str
-    base_dir: Path
-    robot_spec: RobotSpec
     task: Any
     extra: tuple
     t_final: float
@@ -338,14 +344,9 @@ class Case:
 
 
 @dataclass(frozen=True)
-class Problem:
+class Problem(_FileSpec):
     """A validated problem file: its cases, grid, solver options, plots and outputs."""
 
-    name: str
-    kind: str
-    description: str
-    source: str
-    base_dir: Path
     t_final: float
     dt_out: float
     solver: dict
