@@ -10,7 +10,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from flexoc.config._input import InputModel
-from flexoc.config.problem_base import RobotFileSpec, SolutionOutputsIn, UrdfRobotIn, robot_of, validated
+from flexoc.config.problem_base import RobotFileSpec, SolutionOutputsIn, UrdfRobotIn, robot_loader, robot_of, validated
 from flexoc.config.robot import NonNegative, Positive
 from flexoc.errors import ConfigError
 
@@ -36,6 +36,21 @@ class OCPCompareInverseIn(InputModel):
     stabilization: Positive = 5.0
 
 
+class OCPRobustIn(InputModel):
+    """Robust optimal control: the same torque drives the nominal robot and each plant (the
+    robot file with the plant's ``set`` on top of the problem's, e.g. the spring stiffness
+    ±20 %). ``mode: constraints`` — every plant meets the end conditions, limits and path;
+    ``mode: penalty`` — only the nominal robot does, and ``weight`` × each plant's vibration
+    energy at T (J) is added to the cost."""
+
+    plants: list[dict[str, Any]] = Field(min_length=1)
+    mode: Literal["constraints", "penalty"] = "constraints"
+    weight: Positive = 1.0
+
+
+_PerJoint = NonNegative | list[NonNegative]
+
+
 class OCPProblemFileIn(InputModel):
     """An optimal-control problem file (see flexoc.solvers.ocp.OCP for the meaning of each key)."""
 
@@ -46,12 +61,13 @@ class OCPProblemFileIn(InputModel):
     set: dict[str, Any] = Field(default_factory=dict)
     horizon: Positive
     free_time: bool = False
-    minimum_time: bool = False      # bisection on T over time_bounds (see flexoc.solvers.ocp.minimum_time)
+    minimum_time: bool | Literal["nlp", "bisection"] = False   # the shortest T in time_bounds: true or nlp — one
+    #   free-time NLP, bisection if it fails; bisection — bisection only (see flexoc.solvers.ocp.minimum_time)
     time_bounds: tuple[Positive, Positive] = (1e-3, 1e3)
     intervals: int = Field(100, ge=1, le=5000)
     degree: int = Field(3, ge=1, le=9)
     scheme: Literal["radau", "legendre"] = "radau"
-    method: Literal["collocation", "shooting"] = "collocation"     # shooting: CVODES per interval
+    method: Literal["collocation"] = "collocation"     # (multiple shooting was removed: docs/ocp.md says why)
     initial: dict[str, float] | Literal["equilibrium"] = Field(default_factory=dict)   # equilibrium: at rest,
     #   statically deflected, link angles of the robot's q0 (flexoc.model.statics.rest_state, hold="links")
     final: dict[str, float] = Field(default_factory=dict)
@@ -59,6 +75,11 @@ class OCPProblemFileIn(InputModel):
     torque_bounds: tuple[float | list[float], float | list[float]] | None = None
     torque_rate_bounds: tuple[float | list[float], float | list[float]] | None = None
     state_bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
+    motor_speed_limit: _PerJoint | None = None      # rad/s, |dq_motor/dt| (link side of the gearbox)
+    deflection_limit: _PerJoint | None = None       # rad, |q_motor - q_link| of the flexible joints
+    tip_deflection_limit: _PerJoint | None = None   # m, transverse tip deflection of each flexible link
+    robot_limits: bool = True                       # URDF <limit>s where the problem sets none
+    robust: OCPRobustIn | None = None
     cost: OCPCostIn = OCPCostIn()
     path: list[dict[str, Any]] = Field(default_factory=list)
     path_stabilization: Positive | None = None     # 1/s: path in index-reduced form (see flexoc.solvers.ocp.OCP)
@@ -72,6 +93,14 @@ class OCPProblemFileIn(InputModel):
     settle: NonNegative = 0.0
     solver_options: dict[str, Any] = Field(default_factory=dict)
     outputs: SolutionOutputsIn = SolutionOutputsIn()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _removed(cls, data):
+        if isinstance(data, dict) and data.get("method") == "shooting":
+            raise ValueError("method: shooting was removed (on a flexible link it was 10-50x slower than collocation, "
+                             "and IDAS cannot integrate the intervals: docs/ocp.md); remove the key")
+        return data
 
     @model_validator(mode="after")
     def _consistent(self) -> OCPProblemFileIn:
@@ -117,10 +146,15 @@ class OCPProblemSpec(RobotFileSpec):
     guess_extra: tuple
     compare_rigid: bool
     settle: float
-    minimum_time: bool = False
+    minimum_time: str | None = None
+    """None, "nlp" or "bisection" (see flexoc.solvers.ocp.minimum_time)."""
     compare_inverse: Any = None
     """None, or {"extra": (Task, ...), "q_guess": {...}, "stabilization": λ} (see OCPCompareInverseIn)."""
     outputs: dict = field(default_factory=dict)
+    plant_specs: tuple = ()
+    """The robot specs of the plants of a robust problem (``robust.plants``), validated."""
+    plant_sets: tuple = ()
+    """Each plant's ``set`` as written."""
 
 
 def ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
@@ -142,11 +176,32 @@ def ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
                     "q_guess": dict(ci.q_guess), "stabilization": ci.stabilization}
     except (ConfigError, KeyError, TypeError, ValueError, OverflowError) as exc:
         raise ConfigError(f"invalid problem file {file}: {exc}") from None
-    opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme", "method",
+    plants = ()
+    if prob.robust is not None:
+        load = robot_loader(prob.robot, base)
+        plants = tuple(_plant_spec(load, {**prob.set, **robot_over}, ps, k, file)
+                       for k, ps in enumerate(prob.robust.plants, start=1))
+    opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme",
                                     "initial", "final", "rest_to_rest", "torque_bounds", "torque_rate_bounds",
                                     "state_bounds", "solver_options", "path_stabilization", "torque_form",
-                                    "torque_scale"})
+                                    "torque_scale", "motor_speed_limit", "deflection_limit", "tip_deflection_limit",
+                                    "robot_limits"})
     opts.update(effort=prob.cost.effort, time_weight=prob.cost.time, vibration=prob.cost.vibration)
+    if prob.robust is not None:
+        opts.update(robust=prob.robust.mode, robust_weight=prob.robust.weight)
+    mt = {True: "nlp", False: None}.get(prob.minimum_time, prob.minimum_time)
     return OCPProblemSpec(prob.name, prob.kind, prob.description, file, base, spec, opts, tracking, path,
-                          prob.guess, gtask, gextra, prob.compare_rigid, prob.settle, prob.minimum_time, cinv,
-                          prob.outputs.model_dump())
+                          prob.guess, gtask, gextra, prob.compare_rigid, prob.settle, mt, cinv,
+                          prob.outputs.model_dump(), plants,
+                          tuple(dict(p["set"]) for p in prob.robust.plants) if prob.robust else ())
+
+
+def _plant_spec(load, nominal: dict, plant: dict, k: int, file):
+    """The robot of plant ``k`` of ``robust.plants`` (``{set: {key: value}}``)."""
+    if set(plant) != {"set"} or not isinstance(plant["set"], dict) or not plant["set"]:
+        raise ConfigError(f"{file}: robust.plants.{k}: expected {{set: {{robot key: value, ...}}}} (e.g. "
+                          f"{{set: {{joints.1.stiffness: 40.0}}}}), got {plant!r}")
+    try:
+        return load({**nominal, **plant["set"]})
+    except ConfigError as exc:
+        raise ConfigError(f"{file}: robust.plants.{k}.set: {exc}") from None

@@ -19,6 +19,7 @@ from ..model.variants import rigid_model
 from ..results.trajectory import Trajectory
 from ..solvers.inverse import inverse_dynamics, path_error
 from ..solvers.ocp import OCP, effort, guess_from_rigid, minimum_time, solve_ocp, torque_input
+from ..solvers.ocp import limits as ocp_limits
 from ..solvers.simulate import simulate
 
 
@@ -54,7 +55,7 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
         log(f"  DAE inverse ({summary['inverse_reference']['constraints']}): effort ∫|τ|² = {ref_effort:.4g} N²·m²·s")
     if problem.guess == "rigid" or problem.compare_rigid:
         rig = rigid_model(robot)
-        r_opts = {k: v for k, v in opts.items() if k not in ("initial", "final", "state_bounds")}
+        r_opts = {k: v for k, v in opts.items() if k not in ("initial", "final", "state_bounds", "robust", "robust_weight")}
         r_opts["initial"] = {_rigid_name(rig, k): v for k, v in opts["initial"].items() if _rigid_name(rig, k)}
         r_opts["final"] = {_rigid_name(rig, k): v for k, v in opts["final"].items() if _rigid_name(rig, k)}
         rigid_traj, rstats = solve_ocp(OCP(rig, tracking=list(problem.tracking), path=list(problem.path), **r_opts),
@@ -67,11 +68,13 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
     if problem.guess == "inverse":
         guess = inverse_dynamics(robot, problem.guess_task, extra=list(problem.guess_extra), t_final=opts["horizon"],
                                  dt_out=opts["horizon"] / opts["intervals"])
-    ocp = OCP(robot, tracking=list(problem.tracking), path=list(problem.path), **opts)
+    plants = [Robot(spec) for spec in problem.plant_specs]
+    ocp = OCP(robot, tracking=list(problem.tracking), path=list(problem.path), plants=plants, **opts)
     if problem.minimum_time:
-        log(f"  minimum time by bisection on T in {list(opts['time_bounds'])} s:")
-        traj, stats, trials = minimum_time(ocp, *opts["time_bounds"], guess=guess, log=log)
-        summary["minimum_time_trials"] = [{"T": t, "feasible": ok} for t, ok in trials]
+        log(f"  minimum time in {list(opts['time_bounds'])} s ({problem.minimum_time}):")
+        traj, stats, trials = minimum_time(ocp, *opts["time_bounds"], method=problem.minimum_time, guess=guess,
+                                           log=log)
+        summary["minimum_time_trials"] = [{"T": t, "feasible": ok, "how": how} for t, ok, how in trials]
     else:
         traj, stats = solve_ocp(ocp, guess=guess)
     suffix = "" if traj.success else ".incomplete"
@@ -82,7 +85,11 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
     summary["ocp"] = {k: getattr(stats, k) for k in ("success", "return_status", "iterations", "wall_time", "cost",
                                                      "constraint_violation", "horizon", "resimulation_error_rad",
                                                      "resimulation_error_m", "verified", "message")}
+    summary["ocp"]["limits"] = [vars(u) for u in stats.limits]
+    summary["ocp"]["active_limits"] = stats.active_limits
     log(f"  ocp: {stats.message} ({stats.wall_time:.2f} s, T = {stats.horizon:.4g} s)")
+    for u in stats.limits:
+        log(f"    limit {u.describe()}")
     if reference is not None:
         summary["ocp"]["effort_N2m2s"] = effort(traj)
         summary["ocp"]["effort_ratio_to_inverse"] = summary["ocp"]["effort_N2m2s"] / ref_effort
@@ -90,41 +97,10 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
         log(f"  ocp effort {summary['ocp']['effort_N2m2s']:.4g} N²·m²·s = "
             f"{summary['ocp']['effort_ratio_to_inverse']:.3f} × the DAE answer's; path error at the nodes "
             f"{summary['ocp']['path_error_nodes_max_m']:.2e} m")
+        _inverse_within_limits(summary, reference, ocp, log)
     runs = {}
     if stats.success or stats.verified:
-        T = stats.horizon
-        span = T + problem.settle
-        dt = T / opts["intervals"]
-        span = round(span / dt) * dt
-        for name, src in (("optimal torques", traj), ("rigid-model torques", rigid_traj)):
-            if src is None or (src is rigid_traj and not problem.compare_rigid):
-                continue
-            q0, v0 = traj.q[0], traj.v[0]
-            runs[name] = simulate(robot, span, torque=torque_input(src, until=span), q0=q0, v0=v0, dt_out=dt,
-                                  rtol=1e-10, atol=1e-12, progress=progress)
-            after = runs[name].t >= T - 1e-12
-            res = {"success": runs[name].success}
-            for j, link in enumerate(robot.spec.links, start=1):
-                if not link.rigid:
-                    res[f"residual_tip{j}_amplitude_m"] = float(np.max(np.abs(runs[name].tip_deflection(j)[after])))
-            for j, joint in enumerate(robot.spec.joints, start=1):
-                if joint.flexible:
-                    res[f"residual_joint{j}_deflection_rad"] = float(np.max(np.abs(
-                        runs[name].joint_deflection(j)[after])))
-            e = runs[name].energy
-            res["energy_at_T_J"] = float(e["kinetic"][after][0] + e["elastic"][after][0])
-            for k, (task, _) in enumerate(problem.tracking, start=1):
-                during = runs[name].t <= T + 1e-12
-                err = path_error(runs[name], task)["series"][during]
-                res[f"tracking{k}_error_max"] = float(np.max(err))
-                res[f"tracking{k}_error_rms"] = float(np.sqrt(np.mean(err**2)))
-            for k, task in enumerate(problem.path, start=1):
-                during = runs[name].t <= T + 1e-12
-                res[f"path{k}_error_max"] = float(np.max(path_error(runs[name], task)["series"][during]))
-            summary[name.replace(" ", "_").replace("-", "_")] = res
-            fname = "resimulated_optimal.csv" if name == "optimal torques" else "rigid_torques_on_flexible.csv"
-            summary["files"].append(os.fspath(runs[name].to_csv(out / fname)))
-            log(f"  {name} on the robot: " + ", ".join(f"{k} {v:.3g}" for k, v in res.items() if k != "success"))
+        runs = _replays(problem, robot, traj, rigid_traj, stats, opts, summary, out, progress, log)
     from ..plotting import ocp_figures
 
     for path in ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=reference):
@@ -134,6 +110,73 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
     write_atomically(out / "summary.json", json.dumps(summary, indent=2, default=jsonable))
     log(f"  summary {out / 'summary.json'}")
     return summary
+
+
+def _replays(problem, robot, traj, rigid_traj, stats, opts, summary, out, progress, log) -> dict:
+    """The optimal torques (and the rigid model's, with compare_rigid) simulated on the robot
+    and on each plant of a robust problem for ``settle`` s beyond T, the holding torque
+    applied after T. Residual vibration is reported only for problems that end at rest;
+    tracking and path errors over the move."""
+    T = stats.horizon
+    dt = T / opts["intervals"]
+    span = round((T + problem.settle) / dt) * dt
+    at_rest = bool(opts.get("rest_to_rest"))
+    models = [("", robot)] + [(f" plant {k}", sol.robot) for k, sol in enumerate(stats.plant_solutions, start=1)]
+    runs = {}
+    for name, src in (("optimal torques", traj), ("rigid-model torques", rigid_traj)):
+        if src is None or (src is rigid_traj and not problem.compare_rigid):
+            continue
+        for tag, model in models:
+            run = simulate(model, span, torque=torque_input(src, until=span), q0=traj.q[0], v0=traj.v[0], dt_out=dt,
+                           rtol=1e-10, atol=1e-12, progress=progress)
+            res = {"success": run.success}
+            if at_rest:
+                res.update(residual_vibration(run, T))
+            during = run.t <= T + 1e-12
+            for k, (task, _) in enumerate(problem.tracking, start=1):
+                err = path_error(run, task)["series"][during]
+                res[f"tracking{k}_error_max"] = float(np.max(err))
+                res[f"tracking{k}_error_rms"] = float(np.sqrt(np.mean(err**2)))
+            for k, task in enumerate(problem.path, start=1):
+                res[f"path{k}_error_max"] = float(np.max(path_error(run, task)["series"][during]))
+            key = (name + tag).replace(" ", "_").replace("-", "_")
+            summary[key] = res
+            fname = ("resimulated_optimal" if src is traj else "rigid_torques_on_flexible") + tag.replace(" ", "_")
+            summary["files"].append(os.fspath(run.to_csv(out / f"{fname}.csv")))
+            log(f"  {name} on the {'robot' if not tag else tag.strip()}: "
+                + ", ".join(f"{k} {v:.3g}" for k, v in res.items() if k != "success"))
+            runs[name + tag] = run
+    return runs
+
+
+def residual_vibration(run: Trajectory, T: float) -> dict:
+    """What is left after a move that should end at rest, over t ≥ T: the largest tip
+    deflection of each flexible link (m), the largest spring deflection of each flexible
+    joint (rad), and the vibration energy at T (J)."""
+    robot = run.robot
+    after = run.t >= T - 1e-12
+    res = {}
+    for j, link in enumerate(robot.spec.links, start=1):
+        if not link.rigid:
+            res[f"residual_tip{j}_amplitude_m"] = float(np.max(np.abs(run.tip_deflection(j)[after])))
+    for j, joint in enumerate(robot.spec.joints, start=1):
+        if joint.flexible:
+            res[f"residual_joint{j}_deflection_rad"] = float(np.max(np.abs(run.joint_deflection(j)[after])))
+    e = run.energy
+    res["energy_at_T_J"] = float(e["kinetic"][after][0] + e["elastic"][after][0])
+    return res
+
+
+def _inverse_within_limits(summary, reference, ocp, log):
+    """How the DAE answer uses the same limits as the OCP (the comparison is fair only if it
+    keeps within them too)."""
+    lims = ocp_limits.resolve(ocp)
+    uses = ocp_limits.use(lims, ocp.robot, reference)
+    summary["inverse_reference"]["limits"] = [vars(u) for u in uses]
+    over = [u.describe() for u in uses if u.sense * (u.peak - u.limit) > 1e-3 * (abs(u.limit) or 1.0)]
+    summary["inverse_reference"]["within_limits"] = not over
+    if over:
+        log("  the DAE answer exceeds the OCP's limits: " + "; ".join(over))
 
 
 def _rigid_guess(rig, reference):

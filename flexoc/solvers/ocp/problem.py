@@ -1,0 +1,219 @@
+"""The optimal-control problem (:class:`OCP`), its physical limits and what a solve reports
+(:class:`OCPStats`). Units: s, rad, m, N·m."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...errors import ModelError
+from ...model.robot import Robot
+
+ROBUST_MODES = ("constraints", "penalty")
+
+
+@dataclass
+class OCP:
+    """An optimal control problem for a robot (all fields SI).
+
+    Attributes
+    ----------
+    horizon : final time T (s); with ``free_time`` the initial guess, bounded by ``time_bounds``.
+    intervals, degree, scheme : N grid intervals, collocation degree d, "radau" | "legendre".
+    initial : {coordinate or "v_"+coordinate: value}; unnamed states start at the robot's
+        q0 and at rest.
+    final : {coordinate or "v_"+coordinate: value} at t = T.
+    rest_to_rest : at T all velocities, modal coordinates and joint deflections q_i1 − q_i2
+        vanish (on top of ``final``). (The torque at T need not hold the robot: after T a
+        simulation should apply the holding torque, see flexoc.runners.ocp.)
+    torque_bounds : (lo, hi) N·m, scalars or one per joint; ``torque_rate_bounds`` N·m/s.
+    state_bounds : {coordinate or "v_"+coordinate: (lo, hi)} on the grid and collocation
+        points: link angle ranges are ``{"q1_link": (lo, hi)}``.
+    motor_speed_limit : |q̇_i1| ≤ limit (rad/s, link side of the gearbox: the motor's own
+        speed is n_i times it), scalar or one per joint (inf: none); rigid joints: |q̇_i|.
+    deflection_limit : |q_i1 − q_i2| ≤ limit (rad), the transmission's rated wind-up, scalar
+        or one per joint; only flexible joints are constrained.
+    tip_deflection_limit : the tip's transverse deflection of each flexible link, in the
+        link's own frame, √(y² + z²) ≤ limit (m), scalar or one per link.
+    robot_limits : take the limits the robot file states where the problem sets none: a URDF's
+        ``<limit effort>`` (torque), ``velocity`` (motor speed and link speed) and
+        ``lower``/``upper`` (link angle); YAML robot files state none.
+    effort, time_weight, vibration : weights of ∫|τ|² dt, T and the residual vibration energy
+        (kinetic + elastic energy at T).
+    tracking : list of (Task, weight): weight ∫|y(q) − ρ(t)|² dt.
+    path : list of Tasks imposed as equalities y(q) = ρ(t) at the grid nodes after t = 0.
+    path_stabilization : None — ``path`` is imposed as y(q) = ρ(t) at the nodes; λ (1/s) —
+        in its index-reduced form Σ_k C(r,k) λ^(k−r)(y⁽ᵏ⁾ − ρ⁽ᵏ⁾) = 0 (r the relative degree,
+        y⁽ᵏ⁾ Lie derivatives) at every collocation point, as the DAE inverse
+        does; needs ``torque_form="collocation"`` and an initial state consistent with the
+        path (e.g. the inverse-dynamics solution's). For outputs of high relative degree
+        (r = 4 through flexible joints) y(q_k) = ρ(t_k) is ill-posed on a fine grid (it
+        depends on the newest torque only through h⁴, and IPOPT does not converge); the
+        index-reduced form involves the torques algebraically.
+    torque_form : "linear" — torques linear between the nodes; "collocation" — one
+        polynomial of degree d per interval through the node torque and d torques at the
+        collocation points (continuous at the nodes), as rich as the states.
+    torque_scale : N·m, the order of magnitude of the torques. IPOPT works with τ / scale
+        and with the equations of motion divided by it, so that a robot needing kN·m
+        (the paper's three-link arm) is as well conditioned as one needing N·m. None: the
+        largest finite torque bound, else 1 (the problem alone decides, so that a re-solve
+        from another guess reuses the solver — and its compiled code).
+    plants : robust optimal control over several models: further robots (the same joints
+        and coordinates, other parameters — e.g. the spring stiffness ±20 %) driven by the
+        *same* torque from the same initial state, each with its own states in the NLP.
+    robust : how the plants enter — "constraints": every plant satisfies the end conditions
+        (``final``, ``rest_to_rest``), the limits and the path (the multi-model problem);
+        "penalty": only the nominal robot does, and the plants' vibration energy at T
+        (kinetic + elastic, J) is added to the cost with weight ``robust_weight``, the
+        residual-energy form of desensitisation.
+    """
+
+    robot: Robot
+    horizon: float
+    intervals: int = 100
+    degree: int = 3
+    scheme: str = "radau"
+    free_time: bool = False
+    time_bounds: tuple = (1e-3, 1e3)
+    initial: dict = field(default_factory=dict)
+    final: dict = field(default_factory=dict)
+    rest_to_rest: bool = False
+    torque_bounds: tuple | None = None
+    torque_rate_bounds: tuple | None = None
+    state_bounds: dict = field(default_factory=dict)
+    motor_speed_limit: float | list | None = None
+    deflection_limit: float | list | None = None
+    tip_deflection_limit: float | list | None = None
+    robot_limits: bool = True
+    effort: float = 0.0
+    time_weight: float = 0.0
+    vibration: float = 0.0
+    tracking: list = field(default_factory=list)
+    path: list = field(default_factory=list)
+    torque_scale: float | None = None
+    path_stabilization: float | None = None
+    torque_form: str = "linear"
+    plants: list = field(default_factory=list)
+    robust: str = "constraints"
+    robust_weight: float = 1.0
+    solver_options: dict = field(default_factory=dict)
+    """IPOPT options (``max_iter``, ``tol``, ...) and CasADi's (``jit``, ``compiler``,
+    ``jit_options``, ``expand``). ``{"jit": True, "compiler": "shell"}`` compiles the NLP
+    (about 35 s for the slew) and then runs IPOPT ~5× faster: worth it for repeated solves."""
+
+    def __post_init__(self):
+        if self.scheme not in ("radau", "legendre"):
+            raise ModelError(f"`scheme` must be 'radau' or 'legendre', got {self.scheme!r}")
+        if self.torque_form not in ("linear", "collocation"):
+            raise ModelError(f"`torque_form` must be 'linear' or 'collocation', got {self.torque_form!r}")
+        if self.path_stabilization is not None and self.torque_form != "collocation":
+            raise ModelError("`path_stabilization` imposes the path at every collocation point, which needs as "
+                             "many torque values: set torque_form='collocation'")
+        if not (isinstance(self.intervals, int) and self.intervals >= 1):
+            raise ModelError(f"`intervals` must be a positive integer, got {self.intervals!r}")
+        if not 1 <= self.degree <= 9:
+            raise ModelError(f"`degree` must be between 1 and 9, got {self.degree!r}")
+        if not self.horizon > 0:
+            raise ModelError(f"`horizon` must be > 0 s, got {self.horizon!r}")
+        lo, hi = self.time_bounds
+        if self.free_time and not (0 < lo <= self.horizon <= hi):
+            raise ModelError(f"free final time: need 0 < time_bounds[0] <= horizon <= time_bounds[1], got "
+                             f"{self.time_bounds} and horizon {self.horizon}")
+        if self.torque_scale is not None and not (np.isfinite(self.torque_scale) and self.torque_scale > 0):
+            raise ModelError(f"`torque_scale` must be a positive number of N·m, got {self.torque_scale!r}")
+        if not (self.effort or self.time_weight or self.vibration or self.tracking):
+            raise ModelError("the problem has no cost: set effort, time_weight, vibration or tracking")
+        for name, n, unit in (("motor_speed_limit", self.robot.nu, "rad/s"), ("deflection_limit", self.robot.nu, "rad"),
+                              ("tip_deflection_limit", len(self.robot.spec.links), "m")):
+            per_item(getattr(self, name), n, name, unit)
+        if self.robust not in ROBUST_MODES:
+            raise ModelError(f"`robust` must be one of {', '.join(ROBUST_MODES)}, got {self.robust!r}")
+        if not (np.isfinite(self.robust_weight) and self.robust_weight > 0):
+            raise ModelError(f"`robust_weight` must be a positive number, got {self.robust_weight!r}")
+        for k, plant in enumerate(self.plants, start=1):
+            if not isinstance(plant, Robot):
+                raise ModelError(f"`plants[{k}]` must be a flexoc.Robot, got {type(plant).__name__}")
+            if plant.coordinates != self.robot.coordinates or plant.nu != self.robot.nu:
+                raise ModelError(f"`plants[{k}]` has the coordinates {plant.coordinates}; a plant of a robust problem "
+                                 f"must have the nominal robot's ({self.robot.coordinates}): change its parameters, "
+                                 "not its joints or modes")
+        if self.robust == "penalty" and not self.plants:
+            raise ModelError("`robust='penalty'` penalises the plants' residual vibration: give `plants`")
+
+
+def per_item(value, n: int, what: str, unit: str) -> np.ndarray | None:
+    """A limit given as a scalar or as one positive value per joint (or link): (n,) array, or
+    None when not given."""
+    if value is None:
+        return None
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or (arr.ndim == 1 and arr.size != n):
+        raise ModelError(f"`{what}` must be one number or {n} numbers ({unit}), got {value!r}")
+    arr = np.broadcast_to(arr, (n,)).copy()
+    if np.any(np.isnan(arr)) or np.any(arr <= 0):
+        raise ModelError(f"`{what}` must be positive ({unit}; inf for none), got {value!r}")
+    return arr
+
+
+@dataclass
+class LimitUse:
+    """How a solution uses one limit: its value, the peak reached on the optimiser's grid and
+    in the re-simulation (dense output), and whether it is active (reached to 0.1 %) or
+    violated in the re-simulation (by more than ``tol`` of the limit)."""
+
+    name: str
+    unit: str
+    limit: float
+    peak: float
+    peak_resimulated: float = float("nan")
+    active: bool = False
+    violated: bool = False
+    sense: float = 1.0
+    """+1 for an upper limit (the peak is the largest value), −1 for a lower one."""
+
+    def describe(self) -> str:
+        state = "ACTIVE" if self.active else "inactive"
+        if self.violated:
+            state = "VIOLATED in the re-simulation"
+        return f"{self.name} {self.peak:.4g}/{self.limit:.4g} {self.unit} ({state})"
+
+
+@dataclass
+class OCPStats:
+    """What IPOPT did and how the re-simulation compared.
+
+    ``limits`` lists the use of every limit of the problem (:class:`LimitUse`);
+    ``residual_vibration`` (only for problems that end at rest) holds, for the robot and
+    for each plant, the largest tip deflection (m) and joint deflection (rad) over the
+    re-simulation of ``settle`` seconds after T, with the holding torque applied
+    (see :func:`flexoc.solvers.ocp.residual_vibration`)."""
+
+    success: bool
+    return_status: str
+    iterations: int
+    wall_time: float
+    cost: float
+    constraint_violation: float
+    horizon: float
+    resimulation_error_rad: float = float("nan")
+    resimulation_error_m: float = float("nan")
+    verified: bool = False
+    message: str = ""
+    limits: list = field(default_factory=list)
+    plants: int = 0
+    plant_solutions: list = field(default_factory=list, repr=False)
+    """The optimiser's trajectories of the plants of a robust problem (same torques)."""
+
+    @property
+    def active_limits(self) -> list:
+        return [u.name for u in self.limits if u.active]
+
+    def statement(self) -> str:
+        """One plain paragraph: converged or not, verified or not, the limits and their use."""
+        parts = [self.message]
+        if self.limits:
+            parts.append("limits: " + "; ".join(u.describe() for u in self.limits))
+        if self.plants:
+            parts.append(f"robust over {self.plants + 1} models")
+        return ". ".join(parts)
