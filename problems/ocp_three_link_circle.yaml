@@ -34,7 +34,13 @@ path:
 path_stabilization: 5.0
 torque_form: collocation
 cost: {effort: 1.0e-6}
-torque_scale: 1.0e+4        # N·m: the torques reach 3.4 kN·m; IPOPT works with τ / 1e4
+torque_scale: 1.0e+4        # N·m: the torques reach 4.4 kN·m; IPOPT works with τ / 1e4
+# The drives' limits (the DAE answer keeps within every one: motor speeds up to 0.87 rad/s,
+# spring wind-up up to 3.31 rad, torques up to 4.4 kN·m changing at up to 1.1 kN·m/s):
+torque_bounds: [-5000.0, 5000.0]          # N·m per joint
+torque_rate_bounds: [-1500.0, 1500.0]     # N·m/s
+motor_speed_limit: 1.5                    # rad/s, link side of the gearbox
+deflection_limit: 3.5                     # rad, the springs' rated wind-up
 guess: rigid
 compare_inverse:
   extra:
