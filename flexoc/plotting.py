@@ -272,11 +272,12 @@ def _applied_figures(problem, applied: dict, out) -> list:
     return paths
 
 
-def ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=None) -> list:
+def ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=None, limits=None) -> list:
     """Torques, link angles, tip deflections and joint deflections of an optimal-control
     solution beside the rigid model's answer applied to the flexible robot; with a DAE
     ``reference`` (compare_inverse), its torques and the end effector's heading beside the
-    solution's, and the path error of the re-simulated solution."""
+    solution's, and the path error of the re-simulated solution; the drives' use (motor
+    speeds, spring deflections) against their ``limits`` (:class:`~flexoc.solvers.ocp.LimitUse`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -308,6 +309,7 @@ def ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=None) -> 
     T = traj.t[-1]
     if reference is not None:
         paths += _ocp_reference_figures(robot, traj, reference, runs, problem, out, plt)
+    paths.append(_drive_figure(robot, traj, reference, limits or [], problem, out, plt))
     for col, label, fname in series:
         fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
         for name, run in runs.items():
@@ -320,6 +322,43 @@ def ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=None) -> 
         ax.legend(fontsize=8)
         paths.append(_save(fig, out / fname))
     return paths
+
+
+def _drive_figure(robot, traj, reference, limits, problem, out, plt):
+    """Motor speeds and spring deflections (the flexible joints) of the optimal motion, and
+    of the DAE answer if there is one, with the limits as dashed lines."""
+    flexible = [j for j, joint in enumerate(robot.spec.joints, start=1) if joint.flexible]
+    rows = 2 if flexible else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(7, 2.6 * rows + 0.6), sharex=True, constrained_layout=True,
+                             squeeze=False)
+    bound = {u.name: u for u in limits}
+    for j in range(1, robot.nu + 1):
+        name = f"q{j}_motor" if j in flexible else f"q{j}"
+        line, = axes[0, 0].plot(traj.t, traj.column("v_" + name), label=f"joint {j}")
+        if reference is not None:
+            axes[0, 0].plot(reference.t, reference.column("v_" + name), ":", color=line.get_color())
+        for side in ("upper", "lower"):
+            u = bound.get(f"v_{name} {side}")
+            if u is not None:
+                axes[0, 0].axhline(u.limit, ls="--", lw=0.8, color=line.get_color())
+        if j in flexible:
+            axes[1, 0].plot(traj.t, traj.joint_deflection(j), color=line.get_color(), label=f"joint {j}")
+            if reference is not None:
+                axes[1, 0].plot(reference.t, reference.joint_deflection(j), ":", color=line.get_color())
+            u = bound.get(f"spring deflection {j}")
+            if u is not None:
+                for sign in (1, -1):
+                    axes[1, 0].axhline(sign * u.limit, ls="--", lw=0.8, color=line.get_color())
+    axes[0, 0].set_ylabel("motor speed (rad/s)")
+    title = f"{problem.name}: drives (solid: optimal" + (", dotted: DAE answer" if reference is not None else "")
+    axes[0, 0].set_title(title + ", dashed: limits)")
+    if flexible:
+        axes[1, 0].set_ylabel("q_motor − q_link (rad)")
+    axes[-1, 0].set_xlabel("t (s)")
+    for ax in axes[:, 0]:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    return _save(fig, Path(out) / "drives.png")
 
 
 def sweep_figures(plan, rows: dict, out) -> list:

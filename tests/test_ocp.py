@@ -122,20 +122,21 @@ def test_ocp_problem_file_errors_are_clear(tmp_path):
 
 
 def test_minimum_time_move_saturates_the_torque_bound():
-    """Bisection on T: the shortest feasible rest-to-rest move under |τ| <= 3 N·m uses the
-    whole torque range, and the trial just below it is infeasible."""
+    """Bisection on T (the fallback of the free-time NLP): the shortest feasible rest-to-rest
+    move under |τ| <= 3 N·m uses the whole torque range, and the trial just below it is
+    infeasible."""
     from flexoc.solvers.ocp import minimum_time
 
     robot = flexoc.load_robot("configs/paper_single_link.yaml", overrides={"links.1.modes.bending_y": 2})
     pb = OCP(robot, horizon=3.0, intervals=100, degree=4, final={"q1_link": np.pi / 2, "q1_motor": np.pi / 2},
              rest_to_rest=True, effort=1.0, torque_bounds=(-3.0, 3.0), solver_options={"max_iter": 300})
-    traj, stats, trials = minimum_time(pb, 1.0, 3.0, rel_tol=0.05)
+    traj, stats, trials = minimum_time(pb, 1.0, 3.0, method="bisection", rel_tol=0.05)
     T = stats.horizon
     assert stats.verified and 2.0 < T < 2.2
     assert np.max(np.abs(traj.tau)) > 0.999 * 3.0
-    below = [t for t, ok in trials if not ok and t < T]
+    below = [t for t, ok, _ in trials if not ok and t < T]
     assert below and max(below) > 0.95 * T          # infeasible within 5 % under T
-    assert all(ok for t, ok in trials if t >= T)
+    assert all(ok for t, ok, _ in trials if t >= T)
 
 
 def test_torque_scale_does_not_change_the_solution(slew):
@@ -245,24 +246,40 @@ def test_three_link_circle_by_minimum_effort(tmp_path):
     assert (tmp_path / "heading.png").exists() and (tmp_path / "path_error.png").exists()
 
 
-def test_multiple_shooting_agrees_with_collocation_and_the_cubic():
-    """method='shooting' (CVODES per interval, limited-memory IPOPT) on the double
-    integrator: the same optimum as collocation and as the analytic cubic — angles to 1e-6
-    (measured 6e-11), torques to 1e-6 (measured 4e-9; CVODES at rtol 1e-10), cost to 1e-8
-    relative."""
-    J, T, thf = 0.5, 2.0, 1.0
+def test_free_final_time_gives_the_bang_bang_time_of_the_double_integrator():
+    """J θ̈ = τ, |τ| ≤ τ_max, rest to rest over θf in the least time: bang-bang, switching at
+    T*/2, T* = 2 √(θf J / τ_max) = √2 s here. One NLP with a free final time finds it to
+    0.1 % on 40 intervals (measured 1.4148 s: the grid cannot switch between the nodes, and the small
+    effort weight 1e-4 that fixes the torques costs a little time)."""
+    J = 0.5
     robot = flexoc.load_robot({"name": "di", "joints": [{"rotor_inertia": J}],
                                "links": [{"rigid": True, "length": 1.0, "mass": 1e-12}]})
-    runs = {m: solve_ocp(OCP(robot, horizon=T, intervals=20, final={"q1": thf}, rest_to_rest=True, effort=1.0,
-                             method=m)) for m in ("collocation", "shooting")}
-    (tc, sc), (ts, ss) = runs["collocation"], runs["shooting"]
-    assert ss.success and ss.verified
-    t = ts.t
-    assert np.max(np.abs(ts.column("q1") - thf * (3 * (t / T) ** 2 - 2 * (t / T) ** 3))) < 1e-6
-    assert np.max(np.abs(ts.tau[:, 0] - J * thf * (6 / T**2 - 12 * t / T**3))) < 1e-6
-    assert np.max(np.abs(ts.tau - tc.tau)) < 1e-6
-    assert ss.cost == pytest.approx(sc.cost, rel=1e-8)
-    with pytest.raises(flexoc.ModelError, match="shooting"):
-        OCP(robot, horizon=T, effort=1.0, method="shooting", torque_form="collocation")
-    with pytest.raises(flexoc.ModelError, match="method"):
-        OCP(robot, horizon=T, effort=1.0, method="pseudospectral")
+    traj, stats = solve_ocp(OCP(robot, horizon=2.0, intervals=40, final={"q1": 1.0}, rest_to_rest=True,
+                                free_time=True, time_bounds=(0.5, 3.0), time_weight=1.0, effort=1e-4,
+                                torque_bounds=(-1.0, 1.0)))
+    assert stats.verified
+    assert stats.horizon == pytest.approx(2 * np.sqrt(J * 1.0 / 1.0), rel=1e-3)
+    early, late = traj.t < 0.45 * stats.horizon, traj.t > 0.55 * stats.horizon
+    assert np.all(traj.tau[early, 0] > 0.99) and np.all(traj.tau[late, 0] < -0.99)
+
+
+def test_minimum_time_by_one_free_time_nlp_matches_the_bisection_bracket():
+    """problems/ocp_time_optimal.yaml (the slew under |τ| ≤ 3 N·m, 2 bending modes) by the
+    free-time NLP: its T lies in the bracket the bisection finds on the same problem
+    (2.0859 s infeasible, 2.0938 s feasible at 0.5 % resolution; measured T = 2.0868 s) —
+    checked here against a fixed-horizon solve 0.5 % below, which must be infeasible, and
+    the torque saturates."""
+    from dataclasses import replace
+
+    from flexoc.config.problem import load_problem
+    from flexoc.solvers.ocp import minimum_time
+
+    problem = load_problem("problems/ocp_time_optimal.yaml")
+    pb = OCP(flexoc.Robot(problem.robot_spec), **problem.options)
+    traj, stats, trials = minimum_time(pb, *problem.options["time_bounds"], method="nlp")
+    assert stats.verified and [how for _, _, how in trials][-1] == "free"
+    T = stats.horizon
+    assert 2.0 < T < 2.2
+    assert np.max(np.abs(traj.tau)) > 0.999 * 3.0
+    _, below = solve_ocp(replace(pb, horizon=0.995 * T), guess=traj)
+    assert not below.success

@@ -103,7 +103,7 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
         runs = _replays(problem, robot, traj, rigid_traj, stats, opts, summary, out, progress, log)
     from ..plotting import ocp_figures
 
-    for path in ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=reference):
+    for path in ocp_figures(robot, traj, rigid_traj, runs, problem, out, reference=reference, limits=stats.limits):
         summary["files"].append(os.fspath(path))
         log(f"  figure {path}")
     summary["success"] = bool(stats.verified)

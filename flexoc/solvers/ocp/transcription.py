@@ -158,10 +158,10 @@ def _plant_block(plant, pb, k, colloc, tscale, U, UC, T, x_start, lims, cons, no
     nx = 2 * nq
     X = ca.MX.sym(f"X{k}", nx, N + 1)
     XC = ca.MX.sym(f"XC{k}", nx, N * d)
-    hk = T / N
-    tk = ca.DM(np.arange(N)).T * hk
+    hk = T / N                                   # (1, N): one step per interval
+    tk = ca.DM(np.arange(N)).T * hk              # the intervals' start times
     interval = _interval(plant, pb, colloc, tscale, with_cost=nominal)
-    defect, xend, costs = interval.map(N)(X[:, :N], XC, UC, ca.repmat(hk, 1, N), tk)
+    defect, xend, costs = interval.map(N)(X[:, :N], XC, UC, hk, tk)
     cons.add(defect, 0.0)
     cons.add(xend - X[:, 1:], 0.0)
     constrained = nominal or pb.robust == "constraints"
@@ -172,7 +172,7 @@ def _plant_block(plant, pb, k, colloc, tscale, U, UC, T, x_start, lims, cons, no
                 # the index-reduced form at every collocation point: it involves the torques
                 # there algebraically (well conditioned); with the initial state consistent,
                 # the path holds
-                tc = ca.DM(np.add.outer(np.arange(N), colloc[0][1:]).ravel()).T * hk
+                tc = ca.DM(np.add.outer(np.arange(N), colloc[0][1:]).ravel()).T * ca.vec(ca.repmat(hk, d, 1)).T
                 stab = _stabilised_path(plant, pb.path, pb.path_stabilization, x_start)
                 cons.add(stab.map(N * d)(XC, UC, tc), 0.0)
             else:
@@ -279,8 +279,9 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     x_start = state(robot, pb.initial, np.r_[robot.q0(), np.zeros(nq)], "initial")
 
     Us, UCs, U, UC = _torques(pb, nu, colloc, tscale)
-    T = ca.MX.sym("T") if pb.free_time else ca.MX(pb.horizon)
     cons = _Constraints()
+    Tfree = ca.MX.sym("T") if pb.free_time else None
+    T = ca.repmat(Tfree if pb.free_time else ca.MX(pb.horizon), 1, N)     # (1, N): T seen by each interval
     blocks = []
     J = 0
     for k, plant in enumerate([robot, *pb.plants]):
@@ -297,9 +298,9 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         cons.add(ca.horzcat(u_start - Us[:, 0], u_end - Us[:, 1:]), 0.0)
     if lims.torque_rate is not None:
         lo, hi = lims.torque_rate
-        cons.add((U[:, 1:] - U[:, :N]) / (T / N), np.tile(lo, N), np.tile(hi, N))
+        cons.add((U[:, 1:] - U[:, :N]) / ca.repmat(T / N, nu, 1), np.tile(lo, N), np.tile(hi, N))
     if pb.time_weight:
-        J = J + pb.time_weight * T
+        J = J + pb.time_weight * T[0]
 
     # variables and their bounds: every plant's states, the torques, T
     xlo, xhi = np.full(nx, -np.inf), np.full(nx, np.inf)
@@ -316,7 +317,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         ubw += [Xhi.ravel(order="F"), np.tile(hi, N * d)]
     ulo, uhi = lims.torque if lims.torque is not None else (np.full(nu, -np.inf), np.full(nu, np.inf))
     nUC = N * d if UCs is not None else 0
-    w += [ca.vec(Us)] + ([ca.vec(UCs)] if nUC else []) + ([T] if pb.free_time else [])
+    w += [ca.vec(Us)] + ([ca.vec(UCs)] if nUC else []) + ([Tfree] if pb.free_time else [])
     lbw += [np.tile(ulo / tscale, N + 1 + nUC)] + ([[pb.time_bounds[0]]] if pb.free_time else [])
     ubw += [np.tile(uhi / tscale, N + 1 + nUC)] + ([[pb.time_bounds[1]]] if pb.free_time else [])
     lbw, ubw = np.concatenate(lbw), np.concatenate(ubw)
