@@ -3,9 +3,11 @@
 Part 1 (targets, issue 5): the single-link slew with >= 100 intervals in under 3 s in all
 (transcription + IPOPT + IDAS re-simulation, uncompiled), and a warm-started re-solve in
 under 1 s; the same slew with the NLP compiled (CasADi JIT) for reference.
-Part 2: ``flexoc run`` of each problems/ocp_*.yaml (rigid-model or DAE comparison, replays
-and figures included): IPOPT iterations and wall time, total wall time, verification.
-The 20-s three-link circle takes minutes; ``--quick`` skips it.
+Part 2: minimum time on problems/ocp_time_optimal.yaml, side by side: the free-time NLP
+(method "nlp") and the bisection (method "bisection"): T*, solves, IPOPT iterations, wall
+time, and the ratio. Part 3: ``flexoc run`` of each problems/ocp_*.yaml (rigid-model or DAE
+comparison, replays and figures included): IPOPT iterations and wall time, total wall time,
+verification, active limits. The three-link circle takes minutes; ``--quick`` skips it.
 Run:  python benchmarks/bench_ocp.py [--quick]
 """
 
@@ -59,6 +61,28 @@ def targets():
           "the compiled solver is kept on the OCP object)")
 
 
+def minimum_time_side_by_side():
+    from flexoc.config.problem import load_problem
+    from flexoc.solvers.ocp import OCP, minimum_time
+
+    problem = load_problem("problems/ocp_time_optimal.yaml")
+    robot = flexoc.Robot(problem.robot_spec)
+    ocp = OCP(robot, **problem.options)
+    print(f"\nminimum time, problems/ocp_time_optimal.yaml ({robot.nq} coordinates, {ocp.intervals} intervals, "
+          f"degree {ocp.degree}, |τ| ≤ 3 N·m)")
+    print(f"{'method':<12s}{'T* s':>10s}{'solves':>8s}{'wall s':>9s}{'verified':>10s}  trials")
+    walls = {}
+    for method in ("nlp", "bisection"):
+        t0 = time.perf_counter()
+        _, stats, trials = minimum_time(ocp, *problem.options["time_bounds"], method=method)
+        walls[method] = time.perf_counter() - t0
+        shown = ", ".join(f"{t:.4f}{'' if ok else ' ✗'} ({how})" for t, ok, how in trials)
+        print(f"{method:<12s}{stats.horizon:>10.4f}{len(trials):>8d}{walls[method]:>9.1f}{str(stats.verified):>10s}"
+              f"  {shown}")
+    print(f"the free-time NLP is {walls['bisection'] / walls['nlp']:.1f}x faster than the bisection "
+          "(target: 5x)")
+
+
 def problem_files(quick):
     print(f"\n{'problem file':<36s}{'iter':>6s}{'IPOPT s':>9s}{'total s':>9s}{'err rad':>10s}{'err m':>10s}"
           f"{'verified':>10s}  notes")
@@ -76,6 +100,8 @@ def problem_files(quick):
             notes.append(f"energy at T {s['optimal_torques']['energy_at_T_J']:.1e} J")
         if "effort_ratio_to_inverse" in o:
             notes.append(f"effort {o['effort_ratio_to_inverse']:.3f} × DAE, path {o['path_error_nodes_max_m']:.1e} m")
+        if o.get("active_limits"):
+            notes.append("active: " + ", ".join(o["active_limits"]))
         if "minimum_time_trials" in s:
             notes.append(f"T* = {o['horizon']:.4f} s, {len(s['minimum_time_trials'])} trials (iter/IPOPT: last)")
         print(f"{path:<36s}{o['iterations']:>6d}{o['wall_time']:>9.2f}{wall:>9.2f}{o['resimulation_error_rad']:>10.1e}"
@@ -84,6 +110,7 @@ def problem_files(quick):
 
 def main():
     targets()
+    minimum_time_side_by_side()
     problem_files("--quick" in sys.argv[1:])
 
 

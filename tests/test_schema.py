@@ -113,9 +113,7 @@ def described(schema):
     return missing
 
 
-@pytest.mark.parametrize("kind", [pytest.param(k, marks=pytest.mark.xfail(
-    strict=True, reason="flexoc/config/ocp_file.py is being rewritten on the ocp branch; its keys get their "
-                        "docstrings there")) if k == "ocp" else k for k in FORMATS])
+@pytest.mark.parametrize("kind", FORMATS)
 def test_every_key_is_described(kind):
     assert not described(json_schema(kind)), "keys without a docstring in their model"
 

@@ -15,14 +15,22 @@ from flexoc.config.robot import NonNegative, Positive
 from flexoc.errors import ConfigError
 
 
+def _unit(unit: str) -> dict:
+    return {"json_schema_extra": {"x-unit": unit}}
+
+
 class OCPCostIn(InputModel):
     """Cost weights: effort ∫|τ|² dt, time T, residual vibration energy at T, and tracking
     terms weight ∫|y − ρ|² dt of tasks."""
 
     effort: NonNegative = 0.0
+    """Weight of the effort ∫|τ|² dt (N²·m²·s)."""
     time: NonNegative = 0.0
+    """Weight of the final time T (s), with free_time."""
     vibration: NonNegative = 0.0
+    """Weight of the vibration energy at T: kinetic + elastic (J)."""
     tracking: list[dict[str, Any]] = Field(default_factory=list)
+    """Tracking terms: {task: <task>, weight: w} add w ∫|y(q) − ρ(t)|² dt."""
 
 
 class OCPCompareInverseIn(InputModel):
@@ -32,8 +40,11 @@ class OCPCompareInverseIn(InputModel):
     initial state, so that the DAE answer is one of the OCP's feasible motions."""
 
     extra: list[dict[str, Any]] = Field(default_factory=list)
+    """Further task constraints of the DAE inverse (e.g. {orientation: {axis: z, value: 0}})."""
     q_guess: dict[str, float] = Field(default_factory=dict)
-    stabilization: Positive = 5.0
+    """Link angles (rad) near the inverse kinematics' branch at t = 0."""
+    stabilization: Positive = Field(5.0, **_unit("1/s"))
+    """Rate λ of the index-reduced constraints of the DAE inverse."""
 
 
 class OCPRobustIn(InputModel):
@@ -44,8 +55,12 @@ class OCPRobustIn(InputModel):
     energy at T (J) is added to the cost."""
 
     plants: list[dict[str, Any]] = Field(min_length=1)
+    """The plants, each {set: {robot key: value}} (e.g. {set: {joints.1.stiffness: 40.0}})."""
     mode: Literal["constraints", "penalty"] = "constraints"
+    """constraints: every plant meets the end conditions, limits and path; penalty: their vibration energy at T is
+    penalised."""
     weight: Positive = 1.0
+    """Weight of each plant's vibration energy at T (J) in mode penalty."""
 
 
 _PerJoint = NonNegative | list[NonNegative]
@@ -55,44 +70,83 @@ class OCPProblemFileIn(InputModel):
     """An optimal-control problem file (see flexoc.solvers.ocp.OCP for the meaning of each key)."""
 
     kind: Literal["ocp"]
+    """ocp: an optimal-control problem, solved by collocation and IPOPT and verified by re-simulation."""
     name: str
+    """Problem name: the default output folder out/<name>."""
     description: str = ""
+    """A sentence on what the problem shows."""
     robot: str | UrdfRobotIn
+    """The robot file (relative to the problem file), or {urdf, flex, tip}."""
     set: dict[str, Any] = Field(default_factory=dict)
-    horizon: Positive
+    """Robot values, by dotted 1-based key path (joints.1.stiffness: 50)."""
+    horizon: Positive = Field(**_unit("s"))
+    """Final time T; with free_time or minimum_time the start of the search."""
     free_time: bool = False
-    minimum_time: bool | Literal["nlp", "bisection"] = False   # the shortest T in time_bounds: true or nlp — one
-    #   free-time NLP, bisection if it fails; bisection — bisection only (see flexoc.solvers.ocp.minimum_time)
-    time_bounds: tuple[Positive, Positive] = (1e-3, 1e3)
+    """T is a variable of the NLP, within time_bounds (give cost.time)."""
+    minimum_time: bool | Literal["nlp", "bisection"] = False
+    """The shortest T in time_bounds: true or nlp — one free-time NLP from a fixed-horizon solution, the bisection if
+    it fails; bisection — the bisection only (see flexoc.solvers.ocp.minimum_time)."""
+    time_bounds: tuple[Positive, Positive] = Field((1e-3, 1e3), **_unit("s"))
+    """[lower, upper] of T, for free_time and minimum_time."""
     intervals: int = Field(100, ge=1, le=5000)
+    """Number N of grid intervals."""
     degree: int = Field(3, ge=1, le=9)
+    """Collocation degree d (points per interval)."""
     scheme: Literal["radau", "legendre"] = "radau"
-    method: Literal["collocation"] = "collocation"     # (multiple shooting was removed: docs/ocp.md says why)
-    initial: dict[str, float] | Literal["equilibrium"] = Field(default_factory=dict)   # equilibrium: at rest,
-    #   statically deflected, link angles of the robot's q0 (flexoc.model.statics.rest_state, hold="links")
+    """Collocation points."""
+    method: Literal["collocation"] = "collocation"
+    """Transcription: collocation (multiple shooting was removed; docs/ocp.md says why)."""
+    initial: dict[str, float] | Literal["equilibrium"] = Field(default_factory=dict)
+    """Initial state {coordinate or v_coordinate: value}, others at the robot's q0 and at rest; or equilibrium — at
+    rest, statically deflected, at the link angles of q0."""
     final: dict[str, float] = Field(default_factory=dict)
+    """States fixed at T: {coordinate or v_coordinate: value}."""
     rest_to_rest: bool = False
-    torque_bounds: tuple[float | list[float], float | list[float]] | None = None
-    torque_rate_bounds: tuple[float | list[float], float | list[float]] | None = None
+    """At T all velocities, modal coordinates and joint deflections vanish."""
+    torque_bounds: tuple[float | list[float], float | list[float]] | None = Field(None, **_unit("N·m"))
+    """[lower, upper] of the joint torques, scalars or one per joint."""
+    torque_rate_bounds: tuple[float | list[float], float | list[float]] | None = Field(None, **_unit("N·m/s"))
+    """[lower, upper] of the torques' rate between the grid nodes."""
     state_bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
-    motor_speed_limit: _PerJoint | None = None      # rad/s, |dq_motor/dt| (link side of the gearbox)
-    deflection_limit: _PerJoint | None = None       # rad, |q_motor - q_link| of the flexible joints
-    tip_deflection_limit: _PerJoint | None = None   # m, transverse tip deflection of each flexible link
-    robot_limits: bool = True                       # URDF <limit>s where the problem sets none
+    """{coordinate or v_coordinate: [lower, upper]} (rad, m, rad/s, m/s): link angle ranges."""
+    motor_speed_limit: _PerJoint | None = Field(None, **_unit("rad/s"))
+    """|dq_motor/dt| at most this (link side of the gearbox), scalar or one per joint."""
+    deflection_limit: _PerJoint | None = Field(None, **_unit("rad"))
+    """|q_motor − q_link| of each flexible joint at most this (the transmission's rated wind-up)."""
+    tip_deflection_limit: _PerJoint | None = Field(None, **_unit("m"))
+    """Transverse tip deflection √(y² + z²) of each flexible link, in its own frame, at most this."""
+    robot_limits: bool = True
+    """Take the URDF's <limit> (effort, velocity, lower/upper) where the problem sets none."""
     robust: OCPRobustIn | None = None
+    """Robust optimal control over several plants driven by the same torque."""
     cost: OCPCostIn = OCPCostIn()
+    """The cost's weights."""
     path: list[dict[str, Any]] = Field(default_factory=list)
-    path_stabilization: Positive | None = None     # 1/s: path in index-reduced form (see flexoc.solvers.ocp.OCP)
+    """Task equalities y(q) = ρ(t) (e.g. a circle of the end effector)."""
+    path_stabilization: Positive | None = Field(None, **_unit("1/s"))
+    """Impose the path in its index-reduced form at rate λ at every collocation point (needs torque_form:
+    collocation)."""
     torque_form: Literal["linear", "collocation"] = "linear"
-    torque_scale: Positive | None = None           # N·m (see flexoc.solvers.ocp.OCP)
+    """linear: torques linear between the nodes; collocation: a polynomial per interval."""
+    torque_scale: Positive | None = Field(None, **_unit("N·m"))
+    """Order of magnitude of the torques (IPOPT works with τ / scale); default: the largest torque bound, else 1."""
     guess: Literal["none", "rigid", "inverse"] = "none"
+    """Initial guess: none (straight lines), rigid (the rigid model's solution), inverse (a DAE inverse: guess_task,
+    or compare_inverse's answer)."""
     guess_task: dict[str, Any] | None = None
+    """The task whose DAE inverse is the guess (guess: inverse)."""
     guess_extra: list[dict[str, Any]] = Field(default_factory=list)
+    """Further constraints of that DAE inverse."""
     compare_rigid: bool = False
+    """Also solve the rigid model and replay its torques on the flexible robot."""
     compare_inverse: OCPCompareInverseIn | None = None
-    settle: NonNegative = 0.0
+    """Compare with the DAE inverse's answer of the path (the OCP then starts where it starts)."""
+    settle: NonNegative = Field(0.0, **_unit("s"))
+    """How long the replays run on after T (residual vibration)."""
     solver_options: dict[str, Any] = Field(default_factory=dict)
+    """IPOPT options (max_iter, tol, ...) and CasADi's (jit, expand)."""
     outputs: SolutionOutputsIn = SolutionOutputsIn()
+    """Further outputs (controller trajectories)."""
 
     @model_validator(mode="before")
     @classmethod
@@ -129,8 +183,9 @@ class OCPProblemFileIn(InputModel):
             if self.initial:
                 raise ValueError("compare_inverse: the OCP starts from the DAE answer's initial state; remove "
                                  f"initial ({self.initial if isinstance(self.initial, str) else sorted(self.initial)})")
-        if self.guess == "inverse" and self.guess_task is None:
-            raise ValueError("guess: inverse needs guess_task (and guess_extra) describing the path to invert")
+        if self.guess == "inverse" and self.guess_task is None and self.compare_inverse is None:
+            raise ValueError("guess: inverse needs guess_task (and guess_extra) describing the path to invert, or "
+                             "compare_inverse (whose DAE answer is then the guess)")
         return self
 
 

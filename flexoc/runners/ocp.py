@@ -65,7 +65,9 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
                                   "wall_time": rstats.wall_time, "cost": rstats.cost, "horizon": rstats.horizon}
         if problem.guess == "rigid":
             guess = guess_from_rigid(robot, rigid_traj) if rig.nq != robot.nq else rigid_traj
-    if problem.guess == "inverse":
+    if problem.guess == "inverse" and problem.guess_task is None:
+        guess = reference               # the DAE answer of compare_inverse (it keeps within the limits)
+    elif problem.guess == "inverse":
         guess = inverse_dynamics(robot, problem.guess_task, extra=list(problem.guess_extra), t_final=opts["horizon"],
                                  dt_out=opts["horizon"] / opts["intervals"])
     plants = [Robot(spec) for spec in problem.plant_specs]
