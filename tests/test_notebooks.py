@@ -13,7 +13,7 @@ import nbformat
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-OWNED_ELSEWHERE = {"optimal_control.ipynb": "rewritten with the optimal-control package on the ocp branch"}
+OWNED_ELSEWHERE = {}
 NOTEBOOKS = [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=OWNED_ELSEWHERE[p.name]))
              if p.name in OWNED_ELSEWHERE else p for p in sorted((ROOT / "notebooks").glob("*.ipynb"))]
 

@@ -261,7 +261,3 @@ def check_samples(file: str, t_final: float, dt_out: float, robot: RobotSpec, li
         f"{robot.name!r}), more than limits.max_samples = {limits.max_samples:,}; choose a larger dt_out, or raise "
         f"the limit (limits: {{max_samples: ...}} in the file, or --set limits.max_samples=...)")
 
-
-# the old private names, kept only so that branches in flight still merge
-_ProblemBase, _FileSpec, _RobotFileSpec = ProblemFileBase, FileSpec, RobotFileSpec
-_merged, _validated, _robot_of, _set = merged, validated, robot_of, set_key

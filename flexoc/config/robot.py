@@ -247,10 +247,9 @@ def _diag(a: float, b: float, c: float) -> Matrix3:
 
 
 # ============================================================== input models
-_Input = InputModel   # this module's name for the base of the input models (see flexoc.config._input)
 
 
-class OriginIn(_Input):
+class OriginIn(InputModel):
     """Pose of a joint frame: position ``xyz`` (m) and URDF angles ``rpy`` (rad)."""
 
     xyz: Vec3 = _ZERO3
@@ -259,7 +258,7 @@ class OriginIn(_Input):
     """Roll, pitch, yaw of the joint frame, URDF convention R = Rz(yaw) Ry(pitch) Rx(roll)."""
 
 
-class JointIn(_Input):
+class JointIn(InputModel):
     """One joint as written in the robot file (see the module docstring)."""
 
     origin: OriginIn = OriginIn()
@@ -347,7 +346,7 @@ class JointIn(_Input):
         )
 
 
-class ModesIn(_Input):
+class ModesIn(InputModel):
     """Number of assumed modes of each family (see the module docstring)."""
 
     bending_y: ModeCount = 0
@@ -360,7 +359,7 @@ class ModesIn(_Input):
     """Axial (stretching) modes along x (stiffness EA), 0 to 20; kHz for metal links, so stiff equations."""
 
 
-class _LinkIn(_Input):
+class _LinkIn(InputModel):
     """Common part of the two kinds of link."""
 
     _other_kind: ClassVar[str]
@@ -479,7 +478,7 @@ _MODE_NEEDS = {
 }
 
 
-class PayloadIn(_Input):
+class PayloadIn(InputModel):
     """A rigid body carried by the distal frame of a flexible link (gripper, tool, load)."""
 
     mass: NonNegative
@@ -653,7 +652,7 @@ def _non_empty(value: Any, info: ValidationInfo) -> Any:
     return value
 
 
-class RobotFileIn(_Input):
+class RobotFileIn(InputModel):
     """A whole robot file as written (see the module docstring)."""
 
     name: Annotated[StrictStr, Field(min_length=1)]

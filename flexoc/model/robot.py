@@ -245,7 +245,6 @@ class Robot:
             raise ModelError(f"`{what}` has non-finite entries: {arr.ravel().tolist()}")
         return arr.reshape(n)
 
-    _vec = check_vector
 
     def _describe(self, what):
         if what == "tau":
@@ -255,7 +254,7 @@ class Robot:
         return "coordinates " + ", ".join(self.coordinates)
 
     def _p(self, p):
-        return self.p0 if p is None else self._vec(p, len(self.parameters), "p")
+        return self.p0 if p is None else self.check_vector(p, len(self.parameters), "p")
 
     #: smallest eigenvalue of M(q0), relative to the largest, below which M counts as singular
     SINGULAR = 1e-12
@@ -295,11 +294,11 @@ class Robot:
 
     def mass_matrix(self, q, p=None) -> np.ndarray:
         """Generalised mass matrix M(q) (nq × nq, SI units of each coordinate pair)."""
-        return np.array(self.functions["mass_matrix"](self._vec(q, self.nq, "q"), self._p(p)))
+        return np.array(self.functions["mass_matrix"](self.check_vector(q, self.nq, "q"), self._p(p)))
 
     def bias(self, q, v, p=None) -> np.ndarray:
         """h(q, q̇): Coriolis/centrifugal, gravity, elastic and damping forces (N·m, N)."""
-        return np.array(self.functions["bias"](self._vec(q, self.nq, "q"), self._vec(v, self.nq, "v"),
+        return np.array(self.functions["bias"](self.check_vector(q, self.nq, "q"), self.check_vector(v, self.nq, "v"),
                                                self._p(p))).ravel()
 
     def input_matrix(self) -> np.ndarray:
@@ -309,24 +308,24 @@ class Robot:
     def inverse_dynamics(self, q, v, a, p=None) -> np.ndarray:
         """Generalised forces M(q) a + h(q, v) (the torques S τ a motion needs)."""
         f = self.functions["inverse_dynamics"]
-        return np.array(f(self._vec(q, self.nq, "q"), self._vec(v, self.nq, "v"),
-                          self._vec(a, self.nq, "a"), self._p(p))).ravel()
+        return np.array(f(self.check_vector(q, self.nq, "q"), self.check_vector(v, self.nq, "v"),
+                          self.check_vector(a, self.nq, "a"), self._p(p))).ravel()
 
     def forward_dynamics(self, q, v, tau, p=None) -> np.ndarray:
         """q̈ = M⁻¹ (S τ − h), through a Cholesky factorisation in the graph."""
         f = self.functions["forward_dynamics"]
-        return np.array(f(self._vec(q, self.nq, "q"), self._vec(v, self.nq, "v"),
-                          self._vec(tau, self.nu, "tau"), self._p(p))).ravel()
+        return np.array(f(self.check_vector(q, self.nq, "q"), self.check_vector(v, self.nq, "v"),
+                          self.check_vector(tau, self.nu, "tau"), self._p(p))).ravel()
 
     def energy(self, q, v, p=None) -> dict:
         """Energies in J: ``kinetic`` (links, joint and tip masses, rotors), ``elastic``
         (links and joint springs) and ``gravity`` (potential, zero at the base origin)."""
-        out = self.functions["energy"](q=self._vec(q, self.nq, "q"), v=self._vec(v, self.nq, "v"), p=self._p(p))
+        out = self.functions["energy"](q=self.check_vector(q, self.nq, "q"), v=self.check_vector(v, self.nq, "v"), p=self._p(p))
         return {k: float(out[k]) for k in ("kinetic", "elastic", "gravity")}
 
     def end_effector(self, q) -> np.ndarray:
         """Position (m, base frame) of the deformed tip of the last link."""
-        return np.array(self.functions["end_effector"](self._vec(q, self.nq, "q"))).ravel()
+        return np.array(self.functions["end_effector"](self.check_vector(q, self.nq, "q"))).ravel()
 
     def frame(self, q, name: str) -> np.ndarray:
         """4×4 homogeneous transform (base frame) of ``base``, ``link{i}`` (proximal frame
@@ -335,7 +334,7 @@ class Robot:
             return np.eye(4)
         if name not in self._frame_names:
             raise ModelError(f"unknown frame {name!r}; frames are: {', '.join(self.frame_names)}")
-        out = self.functions["frames"](q=self._vec(q, self.nq, "q"))
+        out = self.functions["frames"](q=self.check_vector(q, self.nq, "q"))
         return np.array(out[name])
 
     # ----------------------------------------------------------------- linear analysis
@@ -391,7 +390,7 @@ class Robot:
         if motors not in ("free", "locked"):
             raise ModelError(f"`motors` must be 'free' or 'locked', got {motors!r}")
         p = self._p(p)
-        q = self.static_equilibrium(q, p) if equilibrium else (self.q0() if q is None else self._vec(q, self.nq, "q"))
+        q = self.static_equilibrium(q, p) if equilibrium else (self.q0() if q is None else self.check_vector(q, self.nq, "q"))
         K = np.array(self.functions["stiffness"](q, p)[0])
         M = self.mass_matrix(q, p)
         keep = list(range(self.nq))
