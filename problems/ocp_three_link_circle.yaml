@@ -11,17 +11,18 @@
 # the rotors' 16.3 rad/s oscillation (IPOPT does not converge). So it is imposed in its
 # index-reduced form (as the DAE inverse does) at every collocation point, with the torques
 # as collocation polynomials. The OCP starts from the DAE answer's initial state, so the DAE
-# answer is one of its feasible motions; the initial guess is the rigid-joint model's own
-# minimum-effort motion (links as there, motors ahead by the spring deflection it needs) —
-# from the DAE answer itself IPOPT wanders for hundreds of iterations.
+# answer is one of its feasible motions, and from the DAE answer itself as its guess.
+#
+# Limits: without them the optimum costs 0.227 x the DAE answer's effort but gets there by
+# ringing the rotors (motor 1 at up to 38 rad/s, the DAE answer never above 0.87 rad/s, its
+# spring winding between +3.3 and -1.7 rad at 2.6 Hz): no real drive would run it. Under the
+# drives' limits below it costs 0.34 x the DAE answer's (docs/ocp.md).
 #
 # Grid: the rotors oscillate at 16.3 rad/s against the springs; the re-simulation agrees to
-# 1e-4 rad only with h <= 0.02 s (h = 0.04 s: 1.5e-3 rad). The whole 20-s circle on 200
-# intervals (h = 0.1 s) converges in 22 IPOPT iterations to 0.382 x the DAE answer's effort
-# but is not verified (the rotors drift 0.11 rad). With horizon: 20.0, intervals: 1000 it is:
-# 54 iterations, 508 s of IPOPT (9.7 min in all), re-simulation within 3.7e-5 rad / 1.3e-7 m,
-# circle within 2.4e-8 m at the nodes, effort 0.382 x the DAE answer's. This file keeps the
-# quarter circle (10 iterations, ~25 s of IPOPT) so that it runs in the tests.
+# 1e-4 rad only with h <= 0.02 s (h = 0.04 s: 1.5e-3 rad). (Without limits, the whole 20-s
+# circle with horizon: 20.0, intervals: 1000 was verified: 54 iterations, 508 s of IPOPT,
+# effort 0.382 x the DAE answer's.) This file keeps the quarter circle so that it runs in the
+# tests.
 kind: ocp
 name: ocp_three_link_circle
 description: Three-link arm on the paper's circle, redundancy resolved by minimum effort vs the DAE's fixed heading
@@ -36,12 +37,21 @@ torque_form: collocation
 cost: {effort: 1.0e-6}
 torque_scale: 1.0e+4        # N·m: the torques reach 4.4 kN·m; IPOPT works with τ / 1e4
 # The drives' limits (the DAE answer keeps within every one: motor speeds up to 0.87 rad/s,
-# spring wind-up up to 3.31 rad, torques up to 4.4 kN·m changing at up to 1.1 kN·m/s):
+# spring wind-up up to 3.31 rad, torques up to 4.4 kN·m). The optimum brings motor 1 to its
+# speed limit at once: on equal intervals of 20 ms its speed dips to 1.79 rad/s within the
+# first one (between the collocation points, seen by the re-simulation), so the first 0.1 s
+# are in 10 intervals of 10 ms. (No torque-rate bound: the collocation torques may jump at
+# the nodes.) The limits are imposed 2 % inside at the collocation points; the re-simulation
+# checks the motion between them against the limits themselves.
 torque_bounds: [-5000.0, 5000.0]          # N·m per joint
-torque_rate_bounds: [-1500.0, 1500.0]     # N·m/s
 motor_speed_limit: 1.5                    # rad/s, link side of the gearbox
 deflection_limit: 3.5                     # rad, the springs' rated wind-up
-guess: rigid
+limit_margin: 0.02
+refine_start: [10, 0.1]
+guess: inverse              # the DAE answer (within the limits); from the rigid model's solution IPOPT had
+                            # not converged after 80 iterations
+solver_options: {tol: 1.0e-4}   # IPOPT's dual tolerance: at 1e-9 it dithers at 2e-4 for 100s of iterations
+                                # with the effort converged to 7 digits (the re-simulation is the check)
 compare_inverse:
   extra:
     - {orientation: {axis: z, value: 0.0}}

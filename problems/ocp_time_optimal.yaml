@@ -1,14 +1,18 @@
 # The 90-degree rest-to-rest slew of ocp_single_link_slew.yaml (2 bending modes here) in
-# minimum time under |tau| <= 3 N·m: bisection on the horizon over [1, 3] s, each trial a
-# bounded minimum-effort problem (feasible or not); the shortest feasible move saturates
-# the torque bound. (A single NLP with a free final time finds local optima only.)
+# minimum time under |tau| <= 3 N·m, T in [1, 3] s. minimum_time: nlp (true) — the
+# fixed-horizon problem at 3 s, again at 1.1 x the rigid-body estimate of the shortest move,
+# then one NLP with the final time free from there (T* = 2.0868 s); minimum_time: bisection —
+# bisection on the horizon, each trial a bounded minimum-effort problem (feasible or not),
+# T* within 0.5 % (2.0938 s), about 4x slower (benchmarks/bench_ocp.py). The shortest move
+# saturates the torque bound. (From the 3-s solution directly, the free-time NLP takes 276
+# iterations, or finds a local optimum at 2.60 s: docs/ocp.md.)
 kind: ocp
 name: ocp_time_optimal
 description: Minimum-time vibration-free slew under a torque bound
 robot: ../configs/paper_single_link.yaml
 set: {joints.1.stiffness: 50.0, links.1.modes.bending_y: 2}
 horizon: 3.0
-minimum_time: true
+minimum_time: nlp
 time_bounds: [1.0, 3.0]
 intervals: 100
 degree: 4

@@ -275,10 +275,9 @@ def test_free_final_time_gives_the_bang_bang_time_of_the_double_integrator():
 
 def test_minimum_time_by_one_free_time_nlp_matches_the_bisection_bracket():
     """problems/ocp_time_optimal.yaml (the slew under |τ| ≤ 3 N·m, 2 bending modes) by the
-    free-time NLP: its T lies in the bracket the bisection finds on the same problem
-    (2.0859 s infeasible, 2.0938 s feasible at 0.5 % resolution; measured T = 2.0868 s) —
-    checked here against a fixed-horizon solve 0.5 % below, which must be infeasible, and
-    the torque saturates."""
+    free-time NLP: verified, the torque saturates, and T is within 1 % of the shortest move:
+    the fixed-horizon problem 1 % below it is infeasible (IPOPT proves it). (The bisection
+    brackets the optimum between 2.0859 s, infeasible, and 2.0938 s; the NLP gives 2.0868 s.)"""
     from dataclasses import replace
 
     from flexoc.config.problem import load_problem
@@ -291,5 +290,5 @@ def test_minimum_time_by_one_free_time_nlp_matches_the_bisection_bracket():
     T = stats.horizon
     assert 2.0 < T < 2.2
     assert np.max(np.abs(traj.tau)) > 0.999 * 3.0
-    _, below = solve_ocp(replace(pb, horizon=0.995 * T), guess=traj)
-    assert not below.success
+    _, below = solve_ocp(replace(pb, horizon=0.99 * T), guess=traj)
+    assert below.return_status == "Infeasible_Problem_Detected"

@@ -90,15 +90,28 @@ def test_tip_deflection_limit_on_the_flexible_link():
     assert np.max(np.linalg.norm(traj.tip_deflection(1)[:, 1:], axis=1)) <= 0.3 + 1e-6
 
 
-def test_torque_and_rate_limits_are_reported():
+def test_a_margin_keeps_the_motion_between_the_points_within_the_limit():
+    """limit_margin imposes a limit a fraction inside its value at the collocation points;
+    the use is still measured against the value itself: the speed-capped double integrator
+    with a 2 % margin cruises at 0.588 rad/s and reports the 0.6-rad/s limit as not reached."""
+    traj, stats = solve_ocp(OCP(double_integrator(), horizon=T, intervals=40, final={"q1": THF}, rest_to_rest=True,
+                                effort=1.0, motor_speed_limit=0.6, limit_margin=0.02))
+    u = use(stats, "v_q1 upper")
+    assert stats.verified and not u.active and not u.violated
+    assert np.max(traj.column("v_q1")) == pytest.approx(0.588, abs=1e-6)
+
+
+def test_torque_and_rate_limits_hold_in_the_resimulation():
+    """The unconstrained minimum-effort torque J θf (6/T² − 12t/T³) starts at 0.75 N·m and
+    changes at 0.75 N·m/s. Under |τ| ≤ 0.6 N·m it must fall faster; capped at 0.9 N·m/s,
+    both limits are active and the re-simulated (piecewise-linear) torque keeps within them."""
     robot = double_integrator()
     traj, stats = solve_ocp(OCP(robot, horizon=T, intervals=40, final={"q1": THF}, rest_to_rest=True, effort=1.0,
-                                torque_bounds=(-0.6, 0.6), torque_rate_bounds=(-2.0, 2.0)))
+                                torque_bounds=(-0.6, 0.6), torque_rate_bounds=(-0.9, 0.9)))
     assert stats.verified
-    # the unconstrained torque 6 J θf / T² = 0.75 N·m at t = 0 is above the bound, its rate
-    # 12 J θf / T³ = 0.75 N·m/s is below the rate bound
     assert use(stats, "torque 1").active and np.max(np.abs(traj.tau)) <= 0.6 + 1e-9
-    assert not use(stats, "torque rate 1").violated
+    rate = use(stats, "torque rate 1")
+    assert rate.active and not rate.violated
 
 
 def test_urdf_limits_are_the_defaults(tmp_path):
@@ -159,6 +172,12 @@ def test_limits_and_robust_input_errors_are_clear(tmp_path):
         OCP(robot, horizon=1.0, effort=1.0, motor_speed_limit=-1.0)
     with pytest.raises(flexoc.ModelError, match="deflection_limit.*1 numbers"):
         OCP(robot, horizon=1.0, effort=1.0, deflection_limit=[1.0, 2.0])
+    with pytest.raises(flexoc.ModelError, match="torque_rate_bounds.*jump at the grid nodes"):
+        OCP(robot, horizon=1.0, effort=1.0, torque_rate_bounds=(-1.0, 1.0), torque_form="collocation")
+    with pytest.raises(flexoc.ModelError, match="refine_start"):
+        OCP(robot, horizon=1.0, effort=1.0, intervals=10, refine_start=(10, 0.1))
+    with pytest.raises(flexoc.ModelError, match=r"limit_margin.*\[0, 0.5\)"):
+        OCP(robot, horizon=1.0, effort=1.0, limit_margin=0.7)
     with pytest.raises(flexoc.ModelError, match="robust.*constraints, penalty"):
         OCP(robot, horizon=1.0, effort=1.0, robust="minimax")
     with pytest.raises(flexoc.ModelError, match="plants"):
@@ -175,6 +194,8 @@ def test_limits_and_robust_input_errors_are_clear(tmp_path):
         ({"robust": {"plants": [{"set": {"joints.9.stiffness": 8.0}}]}}, r"robust.plants.1.set"),
         ({"robust": {"plants": [{"set": {"joints.1.stiffness": 8.0}}], "mode": "minimax"}}, "robust.mode"),
         ({"minimum_time": "golden"}, "minimum_time"),
+        ({"limit_margin": -0.1}, "limit_margin"),
+        ({"torque_rate_bounds": [-1, 1], "torque_form": "collocation"}, "torque_rate_bounds need torque_form: linear"),
     ]:
         with pytest.raises(flexoc.ConfigError, match=message):
             load_problem({**base, **change})

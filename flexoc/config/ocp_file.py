@@ -92,6 +92,9 @@ class OCPProblemFileIn(InputModel):
     """Number N of grid intervals."""
     degree: int = Field(3, ge=1, le=9)
     """Collocation degree d (points per interval)."""
+    refine_start: tuple[int, Positive] | None = None
+    """[m, τ]: the first τ seconds in m equal intervals, the rest of the horizon in intervals − m (for a fast
+    transient at the start)."""
     scheme: Literal["radau", "legendre"] = "radau"
     """Collocation points."""
     method: Literal["collocation"] = "collocation"
@@ -115,6 +118,9 @@ class OCPProblemFileIn(InputModel):
     """|q_motor − q_link| of each flexible joint at most this (the transmission's rated wind-up)."""
     tip_deflection_limit: _PerJoint | None = Field(None, **_unit("m"))
     """Transverse tip deflection √(y² + z²) of each flexible link, in its own frame, at most this."""
+    limit_margin: float = Field(0.0, ge=0.0, lt=0.5)
+    """Impose the state limits this fraction inside their values at the grid points, so that the motion between
+    them (checked against the values) keeps within them."""
     robot_limits: bool = True
     """Take the URDF's <limit> (effort, velocity, lower/upper) where the problem sets none."""
     robust: OCPRobustIn | None = None
@@ -174,6 +180,9 @@ class OCPProblemFileIn(InputModel):
         c = self.cost
         if not (c.effort or c.time or c.vibration or c.tracking):
             raise ValueError("cost: the problem has no cost; set effort, time, vibration or tracking")
+        if self.torque_rate_bounds is not None and self.torque_form == "collocation":
+            raise ValueError("torque_rate_bounds need torque_form: linear (the collocation polynomials may jump at the "
+                             "grid nodes, so their rate is not bounded)")
         if self.path_stabilization is not None and self.torque_form != "collocation":
             raise ValueError("path_stabilization imposes the path at every collocation point and needs "
                              "torque_form: collocation")
@@ -236,11 +245,11 @@ def ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
         load = robot_loader(prob.robot, base)
         plants = tuple(_plant_spec(load, {**prob.set, **robot_over}, ps, k, file)
                        for k, ps in enumerate(prob.robust.plants, start=1))
-    opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme",
+    opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme", "refine_start",
                                     "initial", "final", "rest_to_rest", "torque_bounds", "torque_rate_bounds",
                                     "state_bounds", "solver_options", "path_stabilization", "torque_form",
                                     "torque_scale", "motor_speed_limit", "deflection_limit", "tip_deflection_limit",
-                                    "robot_limits"})
+                                    "robot_limits", "limit_margin"})
     opts.update(effort=prob.cost.effort, time_weight=prob.cost.time, vibration=prob.cost.vibration)
     if prob.robust is not None:
         opts.update(robust=prob.robust.mode, robust_weight=prob.robust.weight)

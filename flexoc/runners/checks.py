@@ -137,12 +137,15 @@ def check_ocp(problem) -> dict:
     check_robot(robot, where)
     states = _state_names(robot)
     for key in ("initial", "final", "state_bounds"):
-        for name in problem.options.get(key) or {}:
+        values = problem.options.get(key) or {}
+        for name in values if isinstance(values, dict) else ():      # initial: equilibrium is a word
             if name not in states:
                 raise ConfigError(f"{where}:\n  {key}.{name}: unknown state; states are the coordinates "
                                   f"({', '.join(robot.coordinates)}) and their velocities v_<coordinate>")
+    plants = [built_robot(spec) for spec in problem.plant_specs]
+    options = {k: v for k, v in problem.options.items() if not (k == "initial" and isinstance(v, str))}
     try:
-        OCP(robot, tracking=list(problem.tracking), path=list(problem.path), **problem.options)
+        OCP(robot, tracking=list(problem.tracking), path=list(problem.path), plants=plants, **options)
     except (ModelError, TypeError) as exc:
         raise ConfigError(f"{where}: {exc}") from None
     return {"robot": robot}

@@ -26,6 +26,7 @@ class ResolvedLimits:
 
     torque: tuple | None = None
     torque_rate: tuple | None = None
+    margin: float = 0.0
     state: dict = field(default_factory=dict)
     state_names: dict = field(default_factory=dict)
     points: list = field(default_factory=list)
@@ -36,7 +37,7 @@ def resolve(pb) -> ResolvedLimits:
     """The limits of problem ``pb`` (an :class:`~flexoc.solvers.ocp.OCP`)."""
     robot = pb.robot
     nu, nq = robot.nu, robot.nq
-    out = ResolvedLimits()
+    out = ResolvedLimits(margin=float(pb.limit_margin))
     urdf = getattr(robot.spec, "urdf", None) if pb.robot_limits else None
     lim = urdf.limits if urdf is not None else None
 
@@ -91,14 +92,29 @@ def resolve(pb) -> ResolvedLimits:
     return out
 
 
+def imposed_state_bounds(lims: ResolvedLimits) -> dict:
+    """{state index: (lo, hi)} as imposed on the grid: each range shrunk by the margin (a
+    fraction of its half width, or of the bound's size when the other side is open)."""
+    out = {}
+    for k, (lo, hi) in lims.state.items():
+        if np.isfinite(lo) and np.isfinite(hi):
+            d = lims.margin * (hi - lo) / 2
+        else:
+            d = lims.margin * (abs(hi) if np.isfinite(hi) else abs(lo))
+        out[k] = (lo + d, hi - d)
+    return out
+
+
 def point_bounds(lims: ResolvedLimits):
-    """(Function (q, v) -> stacked values, lower, upper) of the point constraints, or None."""
+    """(Function (q, v) -> stacked values, lower, upper) of the point constraints as imposed
+    (within the margin), or None."""
     if not lims.points:
         return None
     q, v = ca.SX.sym("q", lims.points[0][2].size1_in(0)), ca.SX.sym("v", lims.points[0][2].size1_in(1))
     vals, lo, hi = [], [], []
     for _, _, f, limit, squared in lims.points:
         vals.append(f(q, v))
+        limit = (1 - lims.margin) * limit
         lo.append(-np.inf if squared else -limit)
         hi.append(limit**2 if squared else limit)
     return ca.Function("limits", [q, v], [ca.vertcat(*vals)]), np.array(lo), np.array(hi)

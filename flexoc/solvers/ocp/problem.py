@@ -21,6 +21,9 @@ class OCP:
     ----------
     horizon : final time T (s); with ``free_time`` the initial guess, bounded by ``time_bounds``.
     intervals, degree, scheme : N grid intervals, collocation degree d, "radau" | "legendre".
+    refine_start : None — N equal intervals; (m, τ) — the first τ seconds in m equal
+        intervals, the rest of the horizon in N − m (a motion that starts with a fast
+        transient, e.g. an active speed limit from t ≈ 0, is resolved there).
     initial : {coordinate or "v_"+coordinate: value}; unnamed states start at the robot's
         q0 and at rest.
     final : {coordinate or "v_"+coordinate: value} at t = T.
@@ -36,6 +39,11 @@ class OCP:
         or one per joint; only flexible joints are constrained.
     tip_deflection_limit : the tip's transverse deflection of each flexible link, in the
         link's own frame, √(y² + z²) ≤ limit (m), scalar or one per link.
+    limit_margin : the limits (torques, torque rates, speeds, angles, deflections) are
+        imposed at the
+        grid and collocation points this fraction inside their values, so that the motion
+        between the points — checked on the re-simulation against the values themselves —
+        stays within them (0: at the values).
     robot_limits : take the limits the robot file states where the problem sets none: a URDF's
         ``<limit effort>`` (torque), ``velocity`` (motor speed and link speed) and
         ``lower``/``upper`` (link angle); YAML robot files state none.
@@ -52,8 +60,9 @@ class OCP:
         depends on the newest torque only through h⁴, and IPOPT does not converge); the
         index-reduced form involves the torques algebraically.
     torque_form : "linear" — torques linear between the nodes; "collocation" — one
-        polynomial of degree d per interval through the node torque and d torques at the
-        collocation points (continuous at the nodes), as rich as the states.
+        polynomial of degree d − 1 per interval through the d torques at the collocation
+        points, as rich as the states; it ends at the next node's torque but need not start
+        at its own (the torque may jump at the nodes, so no torque rate bound applies).
     torque_scale : N·m, the order of magnitude of the torques. IPOPT works with τ / scale
         and with the equations of motion divided by it, so that a robot needing kN·m
         (the paper's three-link arm) is as well conditioned as one needing N·m. None: the
@@ -62,8 +71,10 @@ class OCP:
     plants : robust optimal control over several models: further robots (the same joints
         and coordinates, other parameters — e.g. the spring stiffness ±20 %) driven by the
         *same* torque from the same initial state, each with its own states in the NLP.
-    robust : how the plants enter — "constraints": every plant satisfies the end conditions
-        (``final``, ``rest_to_rest``), the limits and the path (the multi-model problem);
+    robust : how the plants enter — "constraints": every plant ends at rest elastically
+        (with ``rest_to_rest``: its modal coordinates, joint deflections and their rates
+        vanish at T; its rigid-body motion is the torque's, the nominal robot's when only
+        stiffness or damping differ) and keeps the limits and the path (the multi-model problem);
         "penalty": only the nominal robot does, and the plants' vibration energy at T
         (kinetic + elastic, J) is added to the cost with weight ``robust_weight``, the
         residual-energy form of desensitisation.
@@ -74,6 +85,7 @@ class OCP:
     intervals: int = 100
     degree: int = 3
     scheme: str = "radau"
+    refine_start: tuple | None = None
     free_time: bool = False
     time_bounds: tuple = (1e-3, 1e3)
     initial: dict = field(default_factory=dict)
@@ -85,6 +97,7 @@ class OCP:
     motor_speed_limit: float | list | None = None
     deflection_limit: float | list | None = None
     tip_deflection_limit: float | list | None = None
+    limit_margin: float = 0.0
     robot_limits: bool = True
     effort: float = 0.0
     time_weight: float = 0.0
@@ -116,6 +129,11 @@ class OCP:
             raise ModelError(f"`degree` must be between 1 and 9, got {self.degree!r}")
         if not self.horizon > 0:
             raise ModelError(f"`horizon` must be > 0 s, got {self.horizon!r}")
+        if self.refine_start is not None:
+            m, tau = self.refine_start
+            if not (isinstance(m, int) and 1 <= m < self.intervals and 0 < tau < self.horizon):
+                raise ModelError(f"`refine_start` must be (m, τ) with 1 <= m < intervals ({self.intervals}) and "
+                                 f"0 < τ < horizon ({self.horizon} s), got {self.refine_start!r}")
         lo, hi = self.time_bounds
         if self.free_time and not (0 < lo <= self.horizon <= hi):
             raise ModelError(f"free final time: need 0 < time_bounds[0] <= horizon <= time_bounds[1], got "
@@ -127,6 +145,12 @@ class OCP:
         for name, n, unit in (("motor_speed_limit", self.robot.nu, "rad/s"), ("deflection_limit", self.robot.nu, "rad"),
                               ("tip_deflection_limit", len(self.robot.spec.links), "m")):
             per_item(getattr(self, name), n, name, unit)
+        if self.torque_rate_bounds is not None and self.torque_form == "collocation":
+            raise ModelError("`torque_rate_bounds` need torque_form='linear': the collocation polynomials may jump at the "
+                             "grid nodes, so their rate is not bounded (measured: 1.33 N·m/s between the samples of a "
+                             "0.9-N·m/s bound)")
+        if not 0.0 <= self.limit_margin < 0.5:
+            raise ModelError(f"`limit_margin` must be a fraction in [0, 0.5), got {self.limit_margin!r}")
         if self.robust not in ROBUST_MODES:
             raise ModelError(f"`robust` must be one of {', '.join(ROBUST_MODES)}, got {self.robust!r}")
         if not (np.isfinite(self.robust_weight) and self.robust_weight > 0):
@@ -154,6 +178,22 @@ def per_item(value, n: int, what: str, unit: str) -> np.ndarray | None:
     if np.any(np.isnan(arr)) or np.any(arr <= 0):
         raise ModelError(f"`{what}` must be positive ({unit}; inf for none), got {value!r}")
     return arr
+
+
+def grid_nodes(pb) -> np.ndarray:
+    """The grid nodes as fractions of the horizon, (N + 1,), from 0 to 1 (evenly spaced by
+    np.linspace, so that uniform nodes are exact multiples of T/N)."""
+    N = pb.intervals
+    if pb.refine_start is None:
+        return np.linspace(0.0, 1.0, N + 1)
+    m, tau = pb.refine_start
+    s = tau / pb.horizon
+    return np.r_[np.linspace(0.0, s, m + 1), np.linspace(s, 1.0, N - m + 1)[1:]]
+
+
+def grid_fractions(pb) -> np.ndarray:
+    """The intervals' lengths as fractions of the horizon, (N,)."""
+    return np.diff(grid_nodes(pb))
 
 
 @dataclass

@@ -28,7 +28,7 @@ from ...errors import ModelError
 from ...results.trajectory import Trajectory
 from . import limits as limits_mod
 from .collocation import collocation, lagrange_at, state, state_index
-from .problem import OCP, OCPStats
+from .problem import OCP, OCPStats, grid_fractions, grid_nodes
 from .torques import sample_guess
 from .verify import verify
 
@@ -104,6 +104,23 @@ def end_conditions(robot, pb) -> tuple[dict, list]:
     return fixed, deflection
 
 
+def elastic_rest(plant, pb) -> tuple[dict, list]:
+    """The end conditions of a plant of a robust problem: at rest *elastically* — modal
+    coordinates and their rates zero, and (rest to rest) every flexible joint's deflection and
+    its rate. Not the angles and speeds themselves: the rigid-body motion a torque gives
+    depends on the inertia only, so for a plant that differs in stiffness or damping those
+    conditions repeat the nominal robot's (IPOPT then creeps on the linearly dependent
+    constraints), and for one that differs in inertia no feedforward could meet them."""
+    if not pb.rest_to_rest:
+        return {}, []
+    nq = plant.nq
+    fixed = {}
+    for i in range(1, plant.nu + 1):
+        for k in plant.modal_indices(i):
+            fixed[k] = fixed[nq + k] = 0.0
+    return fixed, [i for i in range(plant.nu) if plant.spec.joints[i].flexible]
+
+
 def _interval(plant, pb, colloc, tscale, with_cost):
     """One collocation interval of ``plant``: (x_k, X_c, U_c, h, t0) -> (defects, x at the
     interval's end, its cost). The nominal robot carries the running cost, the plants none."""
@@ -158,8 +175,9 @@ def _plant_block(plant, pb, k, colloc, tscale, U, UC, T, x_start, lims, cons, no
     nx = 2 * nq
     X = ca.MX.sym(f"X{k}", nx, N + 1)
     XC = ca.MX.sym(f"XC{k}", nx, N * d)
-    hk = T / N                                   # (1, N): one step per interval
-    tk = ca.DM(np.arange(N)).T * hk              # the intervals' start times
+    frac = grid_fractions(pb)
+    hk = T * ca.DM(frac).T                                   # (1, N): each interval's step
+    tk = T * ca.DM(grid_nodes(pb)[:-1]).T                     # the intervals' start times
     interval = _interval(plant, pb, colloc, tscale, with_cost=nominal)
     defect, xend, costs = interval.map(N)(X[:, :N], XC, UC, hk, tk)
     cons.add(defect, 0.0)
@@ -172,7 +190,8 @@ def _plant_block(plant, pb, k, colloc, tscale, U, UC, T, x_start, lims, cons, no
                 # the index-reduced form at every collocation point: it involves the torques
                 # there algebraically (well conditioned); with the initial state consistent,
                 # the path holds
-                tc = ca.DM(np.add.outer(np.arange(N), colloc[0][1:]).ravel()).T * ca.vec(ca.repmat(hk, d, 1)).T
+                start = grid_nodes(pb)[:-1]
+                tc = T[0] * ca.DM((start[:, None] + frac[:, None] * colloc[0][None, 1:]).ravel()).T
                 stab = _stabilised_path(plant, pb.path, pb.path_stabilization, x_start)
                 cons.add(stab.map(N * d)(XC, UC, tc), 0.0)
             else:
@@ -182,12 +201,16 @@ def _plant_block(plant, pb, k, colloc, tscale, U, UC, T, x_start, lims, cons, no
                 node_path = ca.Function("path", [qs, ts], [ca.vertcat(*[task.output(plant, qs) - task.reference(ts)
                                                                         for task in pb.path])])
                 cons.add(node_path.map(N)(X[:nq, 1:], tk + hk), 0.0)
-        fixed, deflection = end_conditions(plant, pb)
+        if nominal:
+            fixed, deflection = end_conditions(plant, pb)
+        else:
+            fixed, deflection = elastic_rest(plant, pb)
         if fixed:
             idx = sorted(fixed)
             cons.add(X[idx, N], [fixed[i] for i in idx])
         for i in deflection:
             cons.add(X[plant.motor_indices[i], N] - X[plant.link_indices[i], N], 0.0)
+            cons.add(X[nq + plant.motor_indices[i], N] - X[nq + plant.link_indices[i], N], 0.0)
         pts = limits_mod.point_bounds(lims)
         if pts is not None:
             f, lo, hi = pts
@@ -297,14 +320,15 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         u_end = sum(L1[j] * UCs[:, j::d] for j in range(d))
         cons.add(ca.horzcat(u_start - Us[:, 0], u_end - Us[:, 1:]), 0.0)
     if lims.torque_rate is not None:
-        lo, hi = lims.torque_rate
-        cons.add((U[:, 1:] - U[:, :N]) / ca.repmat(T / N, nu, 1), np.tile(lo, N), np.tile(hi, N))
+        lo, hi = (1 - lims.margin) * lims.torque_rate[0], (1 - lims.margin) * lims.torque_rate[1]
+        frac = grid_fractions(pb)
+        cons.add((U[:, 1:] - U[:, :N]) / ca.repmat(T[0] * ca.DM(frac).T, nu, 1), np.tile(lo, N), np.tile(hi, N))
     if pb.time_weight:
         J = J + pb.time_weight * T[0]
 
     # variables and their bounds: every plant's states, the torques, T
     xlo, xhi = np.full(nx, -np.inf), np.full(nx, np.inf)
-    for k, (a, b) in lims.state.items():
+    for k, (a, b) in limits_mod.imposed_state_bounds(lims).items():
         xlo[k], xhi[k] = a, b
     free = (np.full(nx, -np.inf), np.full(nx, np.inf))
     w, lbw, ubw = [], [], []
@@ -316,6 +340,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         lbw += [Xlo.ravel(order="F"), np.tile(lo, N * d)]
         ubw += [Xhi.ravel(order="F"), np.tile(hi, N * d)]
     ulo, uhi = lims.torque if lims.torque is not None else (np.full(nu, -np.inf), np.full(nu, np.inf))
+    ulo, uhi = (1 - lims.margin) * ulo, (1 - lims.margin) * uhi
     nUC = N * d if UCs is not None else 0
     w += [ca.vec(Us)] + ([ca.vec(UCs)] if nUC else []) + ([Tfree] if pb.free_time else [])
     lbw += [np.tile(ulo / tscale, N + 1 + nUC)] + ([[pb.time_bounds[0]]] if pb.free_time else [])
@@ -324,8 +349,9 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
 
     # initial guess
     T0 = pb.horizon
-    grid = np.linspace(0, T0, N + 1)
-    tcol = (grid[:N, None] + tau_c[None, 1:] * (T0 / N)).ravel()
+    frac = grid_fractions(pb)
+    grid = T0 * grid_nodes(pb)
+    tcol = (grid[:N, None] + tau_c[None, 1:] * (T0 * frac)[:, None]).ravel()
     Xg, XCg = _state_guess(robot, pb, guess, x_start, grid, tcol)
     w0 = [np.r_[Xg.ravel(order="F"), XCg.ravel(order="F")]] * len(blocks)
     if guess is not None:
@@ -359,7 +385,8 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     trajs = []
     for k, plant in enumerate([robot, *pb.plants]):
         Xs = wopt[k * nblock:k * nblock + nx * (N + 1)].reshape(nx, N + 1, order="F")
-        trajs.append(_trajectory(plant, Xs, Uopt, UCopt, tau_c, Topt, ok, status))
+        trajs.append(_trajectory(plant, Xs, Uopt, UCopt, tau_c, Topt * grid_nodes(pb),
+                                 ok, status))
     traj = trajs[0]
     stats.plant_solutions = trajs[1:]
     if not ok:
@@ -374,12 +401,13 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     return traj, stats
 
 
-def _trajectory(plant, Xs, U, UC, tau_c, T, ok, status):
+def _trajectory(plant, Xs, U, UC, tau_c, nodes, ok, status):
     nq, N = plant.nq, U.shape[1] - 1
+    T = float(nodes[-1])
     q, v = Xs[:nq].T, Xs[nq:].T
     fd = plant.functions["forward_dynamics"].map(N + 1)
     a = np.array(fd(q.T, v.T, U, np.tile(plant.p0[:, None], (1, N + 1)))).T
-    traj = Trajectory(np.linspace(0, T, N + 1), q, v, a, U.T, plant.coordinates, robot=plant, success=ok,
+    traj = Trajectory(nodes, q, v, a, U.T, plant.coordinates, robot=plant, success=ok,
                       status=0 if ok else -1, message=None if ok else f"IPOPT: {status}",
                       meta={"ocp": True, "T": T})
     if UC.size:

@@ -23,7 +23,9 @@ def verify(traj, stats, tol, lims, solutions):
     from ..simulate import simulate
 
     T = float(traj.t[-1])
-    dense = np.linspace(0.0, T, SAMPLES_PER_INTERVAL * (len(traj.t) - 1) + 1)
+    m = SAMPLES_PER_INTERVAL
+    nodes = traj.t
+    dense = np.r_[(nodes[:-1, None] + np.diff(nodes)[:, None] * np.arange(m)[None, :] / m).ravel(), T]
     joint_err = tip_err = 0.0
     uses = None
     for k, (sol, constrained) in enumerate(solutions):
