@@ -28,7 +28,8 @@ name: ocp_three_link_circle
 description: Three-link arm on the paper's circle, redundancy resolved by minimum effort vs the DAE's fixed heading
 robot: ../configs/paper_three_link.yaml
 horizon: 5.0
-intervals: 250
+intervals: 270                # 250 of 19.8 ms after the first 40 ms (the re-simulation agrees to 1e-4 rad
+                              # only with h <= 0.02 s)
 degree: 3
 path:
   - {circle: {center: [10.0, 8.0], radius: 5.0, omega: 0.314, phase: "-pi/2", plane: xy}}
@@ -37,17 +38,18 @@ torque_form: collocation
 cost: {effort: 1.0e-6}
 torque_scale: 1.0e+4        # N·m: the torques reach 4.4 kN·m; IPOPT works with τ / 1e4
 # The drives' limits (the DAE answer keeps within every one: motor speeds up to 0.87 rad/s,
-# spring wind-up up to 3.31 rad, torques up to 4.4 kN·m). The optimum brings motor 1 to its
-# speed limit at once: on equal intervals of 20 ms its speed dips to 1.79 rad/s within the
-# first one (between the collocation points, seen by the re-simulation), so the first 0.1 s
-# are in 10 intervals of 10 ms. (No torque-rate bound: the collocation torques may jump at
-# the nodes.) The limits are imposed 2 % inside at the collocation points; the re-simulation
-# checks the motion between them against the limits themselves.
+# spring wind-up up to 3.31 rad, torques up to 4.4 kN·m). The optimum takes motor 1 from the
+# DAE answer's starting speed (0.57 rad/s) to its limit at once, with a torque that swings by
+# 3.7 kN·m within the first interval: between its collocation points the speed overshoots,
+# by 0.33 rad/s on 20-ms intervals and 0.18 rad/s on 10-ms ones (seen by the re-simulation).
+# So the first 40 ms are in 20 intervals of 2 ms, and the limits are imposed 3 % inside at
+# the collocation points; the re-simulation checks the limits themselves. (No torque-rate
+# bound: the collocation torques may jump at the nodes, docs/ocp.md.)
 torque_bounds: [-5000.0, 5000.0]          # N·m per joint
 motor_speed_limit: 1.5                    # rad/s, link side of the gearbox
 deflection_limit: 3.5                     # rad, the springs' rated wind-up
-limit_margin: 0.02
-refine_start: [10, 0.1]
+limit_margin: 0.03
+refine_start: [20, 0.04]                  # 20 intervals over the first 0.04 s
 guess: inverse              # the DAE answer (within the limits); from the rigid model's solution IPOPT had
                             # not converged after 80 iterations
 solver_options: {tol: 1.0e-4}   # IPOPT's dual tolerance: at 1e-9 it dithers at 2e-4 for 100s of iterations
