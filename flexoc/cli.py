@@ -21,6 +21,7 @@ KIND_HELP = {
     "inverse": "joint torques that make the robot follow a task (DAE inverse dynamics)",
     "ocp": "optimal control: torques minimising a cost under bounds and paths (IPOPT)",
     "campbell": "natural frequencies about steady spins of a joint (a Campbell diagram)",
+    "robustness": "torques designed six ways (rigid, ZV, ZVD, EI, nominal, robust OCP) replayed on plants that are off",
 }
 
 
@@ -254,8 +255,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"flexoc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    p = sub.add_parser("run", help="run a problem file (simulate, inverse, ocp or campbell): CSV files, summary.json, "
-                                   "figures", epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser("run", help="run a problem file (simulate, inverse, ocp, campbell, robustness): CSV files, "
+                                   "summary.json, figures", epilog=epilog,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     _add_common(p, out_help="output folder (default out/<problem name>); a new or empty folder, or one of an "
                             "earlier run, which this run replaces")
     p.set_defaults(func=cmd_run)

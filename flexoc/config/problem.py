@@ -44,12 +44,13 @@ from flexoc.config.limits import Limits
 from flexoc.config.ocp_file import OCPProblemSpec, ocp_problem
 from flexoc.config.paths import confine_paths
 from flexoc.config.problem_base import check_samples, set_key, validated
+from flexoc.config.robustness_file import RobustnessProblemSpec, robustness_problem
 from flexoc.config.simulate_file import Case, Problem, simulate_problem
 from flexoc.errors import ConfigError
 
 #: problem kind -> loader(data, file, base_dir, robot_overrides) -> validated spec
 KINDS = {"simulate": simulate_problem, "inverse": inverse_problem, "ocp": ocp_problem,
-         "campbell": campbell_problem}
+         "campbell": campbell_problem, "robustness": robustness_problem}
 
 #: keys that only problem files have (a file with one of them and no ``kind`` is a problem file)
 PROBLEM_KEYS = ("kind", "robot", "t_final", "horizon", "cases", "task", "sweep", "torque", "prescribed", "plots")
@@ -123,7 +124,8 @@ def _kind(data: dict, file: str) -> str:
         found = f"found {show(kind)}" + (f"; did you mean {close[0]!r}?" if close else "")
     raise ConfigError(f"invalid problem file {file}:\n  kind: {found}; expected one of {kinds} (simulate: forward "
                       "simulation of cases or a sweep, inverse: torques for a task, ocp: optimal control, "
-                      "campbell: frequencies about steady spins)")
+                      "campbell: frequencies about steady spins, robustness: torque designs replayed on "
+                      "plants that are off)")
 
 
 def _check_grid(spec, limits: Limits) -> None:
@@ -143,4 +145,4 @@ class _LimitsSection(InputModel):
 
 
 __all__ = ["KINDS", "PROBLEM_KEYS", "CampbellProblemSpec", "Case", "InverseProblemSpec", "OCPProblemSpec", "Problem",
-           "load_problem", "looks_like_problem"]
+           "RobustnessProblemSpec", "load_problem", "looks_like_problem"]

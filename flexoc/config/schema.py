@@ -1,7 +1,7 @@
 """JSON Schema of every file format, generated from the validation models themselves.
 
 ``flexoc schema KIND`` prints one (``robot``, ``flex``, ``simulate``, ``sweep``, ``inverse``,
-``ocp``, ``campbell``, or ``problem`` for any problem file): editors validate and complete
+``ocp``, ``campbell``, ``robustness``, or ``problem`` for any problem file): editors validate and complete
 YAML with it (VS Code's YAML extension: ``"yaml.schemas": {"docs/reference/robot.schema.json":
 "configs/*.yaml"}``). The models of :mod:`flexoc.config` are the one source: their types,
 bounds and defaults, their attribute docstrings as descriptions, and the SI unit of each
@@ -30,6 +30,7 @@ from flexoc.config.limits import Limits
 from flexoc.config.ocp_file import OCPProblemFileIn
 from flexoc.config.problem_base import key_unit
 from flexoc.config.robot import RobotFileIn
+from flexoc.config.robustness_file import RobustnessProblemFileIn
 from flexoc.config.simulate_file import ProblemFileIn
 
 __all__ = ["FORMATS", "PROBLEM_FORMATS", "clean_text", "json_schema"]
@@ -44,10 +45,11 @@ FORMATS = {
     "inverse": (InverseProblemFileIn, "Inverse-dynamics problem file (kind: inverse)", "problems/*.yaml"),
     "ocp": (OCPProblemFileIn, "Optimal-control problem file (kind: ocp)", "problems/*.yaml"),
     "campbell": (CampbellProblemFileIn, "Campbell-diagram problem file (kind: campbell)", "problems/*.yaml"),
+    "robustness": (RobustnessProblemFileIn, "Robustness-study problem file (kind: robustness)", "problems/*.yaml"),
 }
 
 #: the formats that are problem files (they take a ``limits`` section; ``problem`` is any of them)
-PROBLEM_FORMATS = ("simulate", "inverse", "ocp", "campbell")
+PROBLEM_FORMATS = ("simulate", "inverse", "ocp", "campbell", "robustness")
 
 DIALECT = "https://json-schema.org/draft/2020-12/schema"
 

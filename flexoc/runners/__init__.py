@@ -22,11 +22,12 @@ from .checks import check_problem
 from .inverse import run_inverse_problem
 from .ocp import run_ocp_problem
 from .outputs import MANIFEST, RunFolder, check_out_dir
+from .robustness import run_robustness_problem
 from .simulate import run_simulate_problem
 
 #: problem kind -> runner(problem, out_dir, *, progress, log) -> summary dict
 RUNNERS = {"simulate": run_simulate_problem, "inverse": run_inverse_problem, "ocp": run_ocp_problem,
-           "campbell": run_campbell_problem}
+           "campbell": run_campbell_problem, "robustness": run_robustness_problem}
 
 
 def run_problem(source, *, out_dir=None, overrides=None, progress: bool = True, log=print,

@@ -164,8 +164,27 @@ def check_campbell(problem) -> dict:
     return {"robot": robot}
 
 
+def check_robustness(problem) -> dict:
+    """The nominal robot and the robust OCP's plants (mass matrices), and that the nominal
+    robot has a vibration mode to design the shapers for (a positive first natural frequency)."""
+    where = f"invalid problem file {problem.source}"
+    robot = built_robot(problem.robot_spec)
+    check_robot(robot, where)
+    for k, spec in enumerate(problem.robust_specs, start=1):
+        check_robot(built_robot(spec), f"{where}: robust.factors.{k}")
+    try:
+        freqs = robot.natural_frequencies()
+    except ModelError as exc:
+        raise ConfigError(f"{where}:\n  robot: {exc}") from None
+    if not np.any(freqs > 1e-9):
+        raise ConfigError(f"{where}:\n  robot: no vibration mode (natural frequencies {freqs.tolist()} Hz): the "
+                          "shapers need a first natural frequency above 0")
+    return {"robot": robot}
+
+
 #: problem kind -> check(problem) -> what was built (robots), raising ConfigError
-CHECKS = {"simulate": check_simulate, "inverse": check_inverse, "ocp": check_ocp, "campbell": check_campbell}
+CHECKS = {"simulate": check_simulate, "inverse": check_inverse, "ocp": check_ocp, "campbell": check_campbell,
+          "robustness": check_robustness}
 
 
 def check_problem(problem) -> dict:

@@ -593,8 +593,11 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _run_on_dask(payload, batches, n_workers, scheduler, done):
-    """Submit the batches to Dask and hand each finished batch's rows to ``done``."""
+def _run_on_dask(payload, batches, n_workers, scheduler, done, task=None):
+    """Submit the batches to Dask and hand each finished batch's rows to ``done``; ``task``
+    (payload, batch) -> rows is what each batch runs (default: a simulation sweep's
+    :func:`_run_batch`; the robustness study passes its replays)."""
+    task = task or _run_batch
     import logging
 
     from dask.distributed import Client, LocalCluster, as_completed
@@ -624,7 +627,7 @@ def _run_on_dask(payload, batches, n_workers, scheduler, done):
             raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}; start one "
                               "(`dask scheduler` and `dask worker ADDRESS`) or use --workers N") from None
     try:
-        futures = {client.submit(_run_batch, payload, batch, pure=False): batch for batch in batches}
+        futures = {client.submit(task, payload, batch, pure=False): batch for batch in batches}
         for fut in as_completed(futures):
             try:
                 rows = fut.result()

@@ -1,0 +1,20 @@
+# How much vibration is left when the robot is not the model: the paper's single flexible-joint,
+# flexible-link robot (k = 50 N·m/rad) turns by 90 degrees rest-to-rest. Six torques are designed on
+# the nominal robot -- the rigid model's minimum-effort feedforward, that move shaped by ZV, ZVD and
+# EI shapers (designed from the first natural frequency, 0.885 Hz), the nominal minimum-effort OCP and
+# the robust OCP over k x 0.8 and x 1.2 -- all ending at the same move time T = 1.5 s + the EI
+# shaper's duration (one period, 1.13 s) = 2.63 s. Each is replayed on plants with k off by -30 % ...
+# +30 % (13 plants), and the residual tip vibration over the 3 s after T is compared.
+# Two bending modes (0.885, 3.47 and 19.3 Hz with the joint): three add a 38 Hz mode that makes
+# every OCP several times slower and changes the residuals by little (docs/studies.md).
+kind: robustness
+name: robustness_single_link_slew
+description: 90-degree slew of the flexible single link, k off by -30 ... +30 %
+robot: ../configs/paper_single_link.yaml
+set: {joints.1.stiffness: 50.0, links.1.modes.bending_y: 2}
+slew: 1.5707963267948966
+base_move: 1.5
+parameter: joints.1.stiffness
+ocp: {intervals: 150, degree: 4}
+robust: {factors: [0.8, 1.2], mode: constraints}
+replay: {errors: {from: -0.3, to: 0.3, count: 13}, settle: 3.0}
