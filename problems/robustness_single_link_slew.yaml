@@ -16,5 +16,8 @@ slew: 1.5707963267948966
 base_move: 1.5
 parameter: joints.1.stiffness
 ocp: {intervals: 150, degree: 4}
-robust: {factors: [0.8, 1.2], mode: constraints}
+# robust OCP: the plants' vibration energy at T penalised (mode: penalty). mode: constraints (every
+# plant ends at rest too) does not converge here: IPOPT creeps with step 1/8 (150 iterations, 53 s
+# on a 60-interval grid, constraint violation 6e-6) -- docs/studies.md
+robust: {factors: [0.8, 1.2], mode: penalty, weight: 1.0e4}
 replay: {errors: {from: -0.3, to: 0.3, count: 13}, settle: 3.0}

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, field_validator
 
 from flexoc.config._input import InputModel
 from flexoc.config._messages import show
@@ -56,12 +56,6 @@ class RangeIn(InputModel):
     """Last error (fraction of the nominal value)."""
     count: int = Field(ge=2, le=201)
     """Number of evenly spaced errors (2 to 201)."""
-
-    @model_validator(mode="after")
-    def _increasing(self) -> RangeIn:
-        if self.to <= self.from_:
-            raise ValueError(f"to = {self.to} must be above from = {self.from_}")
-        return self
 
 
 class RobustOCPIn(InputModel):
@@ -99,6 +93,8 @@ class ReplayIn(InputModel):
     @field_validator("errors")
     @classmethod
     def _errors(cls, errors):
+        if isinstance(errors, RangeIn) and errors.to <= errors.from_:      # checked here: a message at the key
+            raise ValueError(f"found {{from: {errors.from_}, to: {errors.to}}}; expected to above from")
         if isinstance(errors, list):
             if len(errors) < 1 or any(not e > -1.0 for e in errors) or np.any(np.diff(errors) <= 0):
                 raise ValueError(f"found {show(errors)}; expected increasing relative errors, each above -1 "
