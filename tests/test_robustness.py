@@ -48,8 +48,9 @@ def test_every_design_is_solved_and_every_replay_runs(study):
         d = summary["designs"][m]
         assert d["base_move_s"] + d["shaper"]["duration_s"] == pytest.approx(summary["move_time_s"], rel=1e-12)
         # the applied shaped torque is the rigid inverse dynamics of the shaped motion (a linear
-        # rigid model, J q̈ = τ): equal to the interpolation of a linear torque, ~1e-12 N·m
-        assert d["shaped_torque_vs_inverse_dynamics_Nm"] < 1e-8
+        # rigid model, J q̈ = τ), jumps included: measured 2e-8 N·m of a 3-5 N·m peak (a torque
+        # held one grid step too long at a jump, the bug this caught, was 0.9-3.9 N·m off)
+        assert d["shaped_torque_vs_inverse_dynamics_Nm"] < 1e-6 * d["peak_torque_Nm"]
     # the plants are the nominal stiffness × (1 + error)
     assert [float(r["value"]) for r in rows if r["method"] == "rigid"] == pytest.approx([50 * (1 + e) for e in ERRORS])
 

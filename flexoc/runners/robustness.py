@@ -207,8 +207,8 @@ def shaped_table(t, tau, shaper: shaping.Shaper, *, hold: float, until: float) -
         out = 0.0
         for ti, ai in zip(shaper.times, shaper.amplitudes):
             x = s - ti
-            inside = (t[0] - 1e-12 < x < t[-1] + 1e-12) or (abs(x - t[0]) <= 1e-12 and side > 0) or \
-                (abs(x - t[-1]) <= 1e-12 and side < 0)
+            inside = (t[0] + 1e-12 < x < t[-1] - 1e-12) or (abs(x - t[0]) <= 1e-12 and side > 0) or \
+                (abs(x - t[-1]) <= 1e-12 and side < 0)      # at an end: the side the copy is on
             if inside:
                 out += ai * float(np.interp(min(max(x, t[0]), t[-1]), t, tau))
         return out
@@ -222,8 +222,10 @@ def shaped_table(t, tau, shaper: shaping.Shaper, *, hold: float, until: float) -
         else:
             times.append(float(b))
             values.append(right if b == 0 else left)
-    times += [end * (1 + 1e-9), float(until)]
+    times += [times[-1] + eps, float(until)]      # (after the last copy's jump to 0) the holding torque
     values += [hold, hold]
+    if np.any(np.diff(times) <= 0):
+        raise SolverError(f"shaped_table: breaks closer than {eps:.3g} s; the table's times must increase")
     return {"times": times, "values": values}
 
 
