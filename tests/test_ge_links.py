@@ -131,3 +131,47 @@ def test_the_optimal_slew_on_the_exact_model_leaves_the_real_beam_at_rest():
     assert np.max(np.abs(replay["tip_y"])) > 0.3     # a large-deflection move
     assert replay["residual_tip"] < 1e-3
     assert replay["residual_deflection"] < 1e-3
+
+
+GE_STIFFNESSES = [40.0, 45.0, 50.0, 55.0, 60.0]
+
+
+@pytest.fixture(scope="module")
+def robust_slew_designs():
+    """The robust OCP's and the rigid feedforward's torques of problems/robustness_single_link_slew.yaml
+    (designed on flexoc's nominal model, k = 50 N·m/rad, two bending modes; robust plants k = 40
+    and 60), as tables, and their common move time T (s)."""
+    from flexoc.runners.robustness import design
+
+    problem = load_problem("problems/robustness_single_link_slew.yaml", overrides={"methods": ["rigid", "robust_ocp"]})
+    assert [s.joints[0].stiffness for s in problem.robust_specs] == [40.0, 60.0]
+    study = design(problem, flexoc.Robot(problem.robot_spec), log=lambda *a: None)
+    assert study["summary"]["designs"]["robust_ocp"]["verified"]
+    return {m: torque[0] for m, torque in study["designs"].items()}, study["T"], study["summary"]
+
+
+@pytest.mark.parametrize("k", GE_STIFFNESSES)
+def test_the_robust_slew_leaves_the_real_beam_at_rest_when_the_stiffness_is_off(k, robust_slew_designs):
+    """Done means of the robustness issue, on the independently built plant: the robust OCP's
+    torque (plants k = 40 and 60 N·m/rad, nominal 50), at the EI-shaped move's time T = 1.5 s +
+    one period of the 0.885 Hz first mode = 2.6295 s, replayed on the geometrically exact beam
+    (tests/ge_reference.py, Exudyn ANCF) whose spring is k, leaves ≤ 5 % of the residual tip
+    vibration that the rigid-model feedforward (minimum effort over the same T, replayed on the
+    same beam) leaves, over the 3 s after T.
+
+    Measured (max |tip_y| over 3 s after T on the beam, m; robust / rigid):
+        k = 40: 7.1e-4 / 0.227 = 0.31 %     k = 45: 5.3e-4 / 0.186 = 0.28 %
+        k = 50: 4.5e-4 / 0.148 = 0.31 %     k = 55: 1.3e-3 / 0.115 = 1.14 %
+        k = 60: 2.2e-3 / 0.086 = 2.60 %
+    (residual spring deflection: robust 2.7e-4 ... 6.4e-4 rad, rigid 0.055 ... 0.014 rad). flexoc's
+    own two-mode model gives 0.20, 0.40, 0.006, 1.17 and 2.3 %: on the beam the nominal case keeps
+    0.45 mm, most likely from what the two-mode model lacks (its third frequency is 19.3 Hz, the converged
+    one 9.85 Hz). The design takes ~40 s, each pair of beam runs 3.2-3.6 s.
+    """
+    torques, T, summary = robust_slew_designs
+    assert T == pytest.approx(summary["base_move_s"] + 1.0 / summary["first_frequency_Hz"], rel=1e-9)
+    runs = {m: ge.replay(ge.TabulatedTorque(tab["times"], tab["values"]), T, window=3.0, k=k)
+            for m, tab in torques.items()}
+    rigid, robust = runs["rigid"]["residual_tip"], runs["robust_ocp"]["residual_tip"]
+    assert rigid > 0.05                     # the rigid feedforward leaves centimetres on the beam
+    assert robust <= 0.05 * rigid, (robust, rigid)
