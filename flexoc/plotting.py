@@ -497,7 +497,9 @@ def campbell_figure(rates, F, orders, path, title="", labels=None):
 def robustness_figure(rows, problem, path, T: float):
     """Residual tip vibration (m, largest |tip deflection| over the settle window after T)
     against the relative error of the plant's parameter (%), one curve per design, log
-    axis; the dashed grey line is 5 % of the rigid-model feedforward's at each error."""
+    axis; the dashed grey line is 5 % of the rigid-model feedforward's at each error. One
+    panel at equal move time T (s), and one with each method at its own minimum time if the
+    rows have them."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -505,23 +507,31 @@ def robustness_figure(rows, problem, path, T: float):
 
     from .runners.robustness import LABELS
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
+    comparisons = list(dict.fromkeys(r["comparison"] for r in rows))
+    fig, axes = plt.subplots(1, len(comparisons), figsize=(7.5 * len(comparisons), 4.8), constrained_layout=True,
+                             squeeze=False, sharey=True)
     styles = {"rigid": ("k", "o"), "zv": ("tab:orange", "v"), "zvd": ("tab:green", "^"), "ei": ("tab:purple", "s"),
               "nominal_ocp": ("tab:blue", "D"), "robust_ocp": ("tab:red", "*")}
     floor = 1e-12          # a residual of exactly 0 cannot be drawn on a log axis
-    for method in problem.methods:
-        mine = [r for r in rows if r["method"] == method and r["status"] == "ok"]
-        x = 100 * np.array([r["error"] for r in mine])
-        y = np.maximum(np.array([r["residual_tip_m"] for r in mine], float), floor)
-        colour, marker = styles[method]
-        ax.semilogy(x, y, marker=marker, color=colour, ms=4, lw=1.2, label=LABELS[method])
-        if method == "rigid":
-            ax.semilogy(x, 0.05 * y, ls="--", color="0.5", lw=1, label="5 % of the rigid feedforward's")
-    ax.axvspan(-20, 20, color="0.93", zorder=0)
-    ax.set_xlabel(f"error of {problem.parameter} (% of {problem.nominal_value:g})")
-    ax.set_ylabel("residual tip vibration after T (m)")
-    ax.set_title(f"{problem.description or problem.name}\nall moves end at T = {T:.3f} s; residual = max |tip "
-                 f"deflection| over {problem.settle:g} s after T (shaded: ±20 %)", fontsize=9)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, ncol=2)
+    for ax, comparison in zip(axes[0], comparisons):
+        for method in problem.methods:
+            mine = [r for r in rows if r["method"] == method and r["comparison"] == comparison and r["status"] == "ok"]
+            if not mine:
+                continue
+            x = 100 * np.array([r["error"] for r in mine])
+            y = np.maximum(np.array([r["residual_tip_m"] for r in mine], float), floor)
+            colour, marker = styles[method]
+            label = LABELS[method] + ("" if comparison == "equal_time" else f", T = {mine[0]['T_s']:.3f} s")
+            ax.semilogy(x, y, marker=marker, color=colour, ms=4, lw=1.2, label=label)
+            if method == "rigid":
+                ax.semilogy(x, 0.05 * y, ls="--", color="0.5", lw=1, label="5 % of the rigid feedforward's")
+        ax.axvspan(-20, 20, color="0.93", zorder=0)
+        ax.set_xlabel(f"error of {problem.parameter} (% of {problem.nominal_value:g})")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, ncol=2)
+        ax.set_title(f"all moves end at T = {T:.3f} s" if comparison == "equal_time" else
+                     f"each at its own minimum time, |τ| ≤ {problem.torque_bound:g} N·m", fontsize=9)
+    axes[0][0].set_ylabel("residual tip vibration after T (m)")
+    fig.suptitle(f"{problem.description or problem.name}\nresidual = max |tip deflection| over {problem.settle:g} s "
+                 "after the move (shaded: ±20 %)", fontsize=9)
     return _save(fig, path)

@@ -4,7 +4,8 @@
 # EI shapers (designed from the first natural frequency, 0.885 Hz), the nominal minimum-effort OCP and
 # the robust OCP over k x 0.8 and x 1.2 -- all ending at the same move time T = 1.5 s + the EI
 # shaper's duration (one period, 1.13 s) = 2.63 s. Each is replayed on plants with k off by -30 % ...
-# +30 % (13 plants), and the residual tip vibration over the 3 s after T is compared.
+# +30 % (13 plants), and the residual tip vibration over the 3 s after T is compared; then again
+# with each method at its own minimum time under a torque bound.
 # Two bending modes (0.885, 3.47 and 19.3 Hz with the joint): three add a 38 Hz mode that makes
 # every OCP several times slower and changes the residuals by little (docs/studies.md).
 kind: robustness
@@ -21,3 +22,6 @@ ocp: {intervals: 150, degree: 4}
 # on a 60-interval grid, constraint violation 6e-6) -- docs/studies.md
 robust: {factors: [0.8, 1.2], mode: penalty, weight: 1.0e4}
 replay: {errors: {from: -0.3, to: 0.3, count: 13}, settle: 3.0}
+# second comparison: each method at its own shortest move under |tau| <= 3 N·m (the rigid bang-bang,
+# 2.07 s, applied or shaped; the OCPs by flexoc.solvers.ocp.minimum_time)
+minimum_time: {torque_bound: 3.0}

@@ -20,18 +20,19 @@ ERRORS = [-0.2, -0.1, 0.0, 0.1, 0.2]
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    """The shipped study with five plants over k ± 20 % instead of thirteen over ± 30 % (the
-    same robot, grid, designs and replays: only fewer plants, for the test's run time)."""
+    """The shipped study at equal move time with five plants over k ± 20 % instead of thirteen
+    over ± 30 % (the same robot, grid, designs and replays: only fewer plants, and without the
+    comparison at each method's own minimum time, for the test's run time)."""
     out = tmp_path_factory.mktemp("robustness")
-    summary = run_problem(FILE, out_dir=out, overrides={"replay.errors": ERRORS}, progress=False,
-                          log=lambda *a: None)
+    summary = run_problem(FILE, out_dir=out, overrides={"replay.errors": ERRORS, "minimum_time": None},
+                          progress=False, log=lambda *a: None)
     with open(out / "robustness.csv") as fh:
         rows = list(csv.DictReader(fh))
     return summary, rows, out
 
 
 def residuals(rows, method, column="residual_tip_m"):
-    mine = [r for r in rows if r["method"] == method]
+    mine = [r for r in rows if r["method"] == method and r["comparison"] == "equal_time"]
     assert [float(r["error"]) for r in mine] == pytest.approx(ERRORS)
     return np.array([float(r[column]) for r in mine])
 
@@ -125,6 +126,8 @@ def write(tmp_path, **changes):
      r"'joints\.1\.stiffness'"),
     ({"parameter": "joints.1.gear_ratio"}, r"parameter: found 'joints\.1\.gear_ratio'"),
     ({"settle": 3.0}, r"settle: unknown key 'settle'"),
+    ({"minimum_time": {"torque_bound": -3.0}}, r"minimum_time\.torque_bound: found -3\.0; expected a number > 0"),
+    ({"minimum_time": {"torque_bound": 3.0, "bound": 1}}, r"minimum_time\.bound: unknown key"),
 ])
 def test_bad_input_is_refused_with_the_file_the_key_and_what_is_expected(tmp_path, change, expected):
     path = write(tmp_path, **change)
@@ -158,3 +161,26 @@ def test_the_summary_is_json_and_names_its_files(study):
     assert json.loads((out / "summary.json").read_text())["move_time_s"] == summary["move_time_s"]
     worst = summary["replays"]["robust_ocp"]["worst_tip_ratio_to_rigid_within_20pct"]
     assert worst <= 0.05
+
+
+def test_at_their_own_minimum_time_the_rigid_and_shaped_moves_are_bang_bang(tmp_path):
+    """Under |τ| ≤ 3 N·m the rigid model's shortest slew is bang-bang over T_r = 2√(θ J / b),
+    J = n²J_r + μL³/3 = 0.7 + 0.6915·1.8³/3 kg·m² (computed here from the data, not by flexoc);
+    shaping it adds the shaper's duration and keeps the bound (positive amplitudes summing to
+    1). The OCPs are left out here (their minimum time takes minutes; the shipped study has them)."""
+    summary = run_problem(FILE, out_dir=tmp_path, progress=False, log=lambda *a: None, overrides={
+        "methods": ["rigid", "zv", "zvd", "ei"], "replay.errors": [0.0, 0.2], "minimum_time": {"torque_bound": 3.0}})
+    own = summary["own_minimum_time"]
+    J = 10.0**2 * 7.0e-3 + 2766.0 * 2.5e-4 * 1.8**3 / 3
+    T_r = 2 * np.sqrt(np.pi / 2 * J / 3.0)
+    assert own["rigid_bang_bang_s"] == pytest.approx(T_r, rel=1e-9)
+    f1 = summary["first_frequency_Hz"]
+    durations = {"rigid": 0.0, "zv": 0.5 / f1, "zvd": 1.0 / f1, "ei": 1.0 / f1}     # undamped shapers
+    for m, d in own["designs"].items():
+        assert d["T_s"] == pytest.approx(T_r + durations[m], rel=1e-9)
+        assert d["peak_torque_Nm"] <= 3.0 * (1 + 1e-9)
+    assert own["designs"]["rigid"]["peak_torque_Nm"] == pytest.approx(3.0)
+    rows = list(csv.DictReader(open(tmp_path / "robustness.csv")))
+    mine = [r for r in rows if r["comparison"] == "own_minimum_time"]
+    assert len(mine) == 8 and all(r["status"] == "ok" for r in mine)
+    assert all(float(r["T_s"]) == pytest.approx(T_r + 1 / f1, rel=1e-9) for r in mine if r["method"] == "zvd")

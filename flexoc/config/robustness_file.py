@@ -113,6 +113,13 @@ class OCPGridIn(InputModel):
     """IPOPT and CasADi options (max_iter, tol, ...)."""
 
 
+class MinimumTimeIn(InputModel):
+    """The second comparison: each method at its own shortest move under a torque bound."""
+
+    torque_bound: Positive = Field(json_schema_extra={"x-unit": "N·m"})
+    """|τ| ≤ torque_bound for every method: the rigid bang-bang (applied or shaped) and the OCPs' bound."""
+
+
 class RobustnessProblemFileIn(InputModel):
     """A robustness-study problem file (see the module docstring)."""
 
@@ -143,6 +150,8 @@ class RobustnessProblemFileIn(InputModel):
     """The robust OCP's plants."""
     replay: ReplayIn = ReplayIn()
     """The replays on the plants that are off."""
+    minimum_time: MinimumTimeIn | None = None
+    """Also compare each method at its own minimum time under a torque bound (default: only at equal move time)."""
 
     @field_validator("slew")
     @classmethod
@@ -185,6 +194,8 @@ class RobustnessProblemSpec(RobotFileSpec):
     settle: float
     replay_dt: float
     workers: int
+    torque_bound: float | None = None
+    """N·m; None: no comparison at each method's own minimum time."""
 
 
 def robustness_problem(data, file, base, robot_over) -> RobustnessProblemSpec:
@@ -222,4 +233,5 @@ def robustness_problem(data, file, base, robot_over) -> RobustnessProblemSpec:
                                  prob.parameter, nominal, tuple(prob.methods), prob.shaper.damping_ratio,
                                  prob.shaper.vtol, prob.ocp.intervals, prob.ocp.degree, dict(prob.ocp.solver_options),
                                  tuple(prob.robust.factors), prob.robust.mode, prob.robust.weight, tuple(plants),
-                                 errors, prob.replay.settle, prob.replay.dt_out, prob.replay.workers)
+                                 errors, prob.replay.settle, prob.replay.dt_out, prob.replay.workers,
+                                 prob.minimum_time.torque_bound if prob.minimum_time else None)

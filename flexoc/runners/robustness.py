@@ -57,10 +57,11 @@ from .ocp import residual_vibration
 from .sweeps import _bar, _one_line, _run_on_dask
 
 SHAPERS = {"zv": shaping.zv, "zvd": shaping.zvd, "ei": shaping.ei}
-COLUMNS = ("case", "error", "value", "method", "residual_tip_m", "residual_deflection_rad", "energy_at_T_J",
-           "tip_ratio_to_rigid", "deflection_ratio_to_rigid", "status", "message", "wall_time_s")
+COLUMNS = ("case", "error", "value", "comparison", "method", "T_s", "residual_tip_m", "residual_deflection_rad",
+           "energy_at_T_J", "tip_ratio_to_rigid", "deflection_ratio_to_rigid", "status", "message", "wall_time_s")
 LABELS = {"rigid": "rigid-model feedforward", "zv": "ZV shaped", "zvd": "ZVD shaped", "ei": "EI shaped",
           "nominal_ocp": "nominal OCP", "robust_ocp": "robust OCP"}
+COMPARISONS = ("equal_time", "own_minimum_time")
 SIM = {"rtol": 1e-10, "atol": 1e-12}
 """The replays' tolerances: the nominal OCP leaves ~1e-6 of the rigid feedforward's vibration,
 which the integrator must resolve."""
@@ -72,18 +73,25 @@ def run_robustness_problem(problem, out: Path, *, progress: bool = True, log=pri
     robot = Robot(problem.robot_spec)
     study = design(problem, robot, log=log)
     summary = {"problem": problem.name, "source": problem.source, "files": [], **study["summary"]}
+    if problem.torque_bound is not None:
+        own = own_minimum_time(problem, robot, study, log=log)
+        study["own_time"] = own["designs"]
+        summary["own_minimum_time"] = own["summary"]
     rows = replay_all(problem, study, progress=progress, log=log)
     summary["replays"] = _aggregate(problem, rows)
     files = [_write_rows(out / "robustness.csv", rows), _write_designs(out / "designs.csv", study)]
     from ..plotting import robustness_figure
 
     files.append(robustness_figure(rows, problem, out / "robustness.png", T=study["T"]))
+    if problem.torque_bound is not None:
+        files.append(_write_designs(out / "designs_own_minimum_time.csv", study, own=True))
     summary["files"] = [os.fspath(f) for f in files]
     failed = [r for r in rows if r["status"] != "ok"]
-    designs_ok = all(d["success"] for d in summary["designs"].values())
+    designs_ok = all(d["success"] for d in summary["designs"].values()) and all(
+        d["success"] for d in summary.get("own_minimum_time", {}).get("designs", {}).values())
     summary["success"] = bool(designs_ok and not failed)
     for r in failed:
-        log(f"  replay failed: error {r['error']:+.3f}, {r['method']}: {r['message']}")
+        log(f"  replay failed: error {r['error']:+.3f}, {r['comparison']} {r['method']}: {r['message']}")
     write_atomically(out / "summary.json", json.dumps(summary, indent=2, default=jsonable))
     for f in files:
         log(f"  wrote {f}")
@@ -159,7 +167,73 @@ def design(problem, robot: Robot, *, log=print) -> dict:
                "robust": {"factors": list(problem.robust_factors), "mode": problem.robust_mode,
                           "weight": problem.robust_weight},
                "settle_s": problem.settle, "designs": info}
-    return {"T": T, "span": span, "designs": designs, "q0": q0, "summary": summary}
+    return {"T": T, "span": span, "designs": designs, "q0": q0, "hold": float(hold[0]), "summary": summary}
+
+
+def own_minimum_time(problem, robot: Robot, study: dict, *, log=print) -> dict:
+    """Each method at its own shortest move under |τ| ≤ ``minimum_time.torque_bound`` (N·m):
+    the rigid model's bang-bang (+b for T_r/2, −b after, T_r = 2√(|θ| J / b), J the rigid
+    model's inertia: exact for a linear rigid model, which is checked), applied as is or shaped
+    (the shapers' amplitudes are positive and sum to 1, so the shaped torque keeps the bound;
+    T = T_r + the shaper's duration); the nominal and robust OCPs through
+    :func:`flexoc.solvers.ocp.minimum_time` (one free-time NLP from the fixed-horizon solution
+    at the upper bound, bisection as the fallback) in [0.9 T_r, T_r + 2/f₁]."""
+    from ..errors import ModelError
+    from ..solvers.ocp import minimum_time
+
+    b = problem.torque_bound
+    rig = rigid_model(robot)
+    q0 = robot.q0()
+    start = float(q0[robot.link_indices[0]])
+    M0, M1 = (float(rig.mass_matrix([x])[0, 0]) for x in (start, start + problem.slew))
+    bias = float(np.abs(rig.bias([start + 0.5 * problem.slew], [1.0])[0]))
+    if abs(M1 - M0) > 1e-12 * M0 or bias > 1e-12 * M0:
+        raise ModelError("minimum_time: the rigid bang-bang move is exact only for a linear rigid model (constant "
+                         f"inertia, no bias); this robot's rigid model has J = {M0:g} .. {M1:g} kg·m², bias {bias:g}")
+    T_r = 2.0 * math.sqrt(abs(problem.slew) * M0 / b)
+    sign = math.copysign(b, problem.slew)
+    d = 1e-9 * T_r
+    bang_t = np.array([0.0, 0.5 * T_r - d, 0.5 * T_r + d, T_r])
+    bang_tau = np.array([sign, sign, -sign, -sign])
+    f1 = study["summary"]["first_frequency_Hz"]
+    zeta = study["summary"]["damping_ratio"]
+    hold = study["hold"]
+    designs, info = {}, {}
+    log(f"  own minimum time under |tau| <= {b:g} N·m: rigid bang-bang T_r = {T_r:.4f} s")
+    for method in problem.methods:
+        t0 = time.perf_counter()
+        if method == "rigid" or method in SHAPERS:
+            if method == "rigid":
+                s = shaping.Shaper([0.0], [1.0], kind="none")     # the bang-bang as it is
+            elif method == "ei":
+                s = shaping.ei(f1, zeta, vtol=problem.vtol)
+            else:
+                s = SHAPERS[method](f1, zeta)
+            T = T_r + s.duration
+            table = shaped_table(bang_t, bang_tau, s, hold=hold, until=T + problem.settle)
+            designs[method] = {"T": T, "torque": [table]}
+            info[method] = {"success": True, "T_s": T, "message": f"bang-bang over {T_r:.4f} s" + (
+                f", shaped ({s.kind}, +{s.duration:.4f} s)" if method != "rigid" else ""),
+                "effort_N2m2s": _table_effort(table, T), "wall_time_s": time.perf_counter() - t0}
+        else:
+            final = {robot.coordinates[i]: float(q0[i]) + problem.slew
+                     for i in (robot.link_indices[0], robot.motor_indices[0])}
+            base = dict(horizon=T_r + 2.0 / f1, intervals=problem.intervals, degree=problem.degree, final=final,
+                        rest_to_rest=True, effort=1.0, torque_bounds=(-b, b), time_bounds=(0.9 * T_r, T_r + 2.0 / f1),
+                        solver_options=dict(problem.solver_options))
+            if method == "robust_ocp":
+                base.update(plants=[Robot(spec) for spec in problem.robust_specs], robust=problem.robust_mode,
+                            robust_weight=problem.robust_weight)
+            traj, stats, trials = minimum_time(OCP(robot, **base), 0.9 * T_r, T_r + 2.0 / f1, log=log)
+            T = float(stats.horizon)
+            designs[method] = {"T": T, "torque": torque_input(traj, until=T + problem.settle)}
+            info[method] = {"success": bool(stats.verified), "T_s": T, "message": stats.message,
+                            "trials": [{"T": t, "feasible": ok, "how": how} for t, ok, how in trials],
+                            "effort_N2m2s": effort(traj), "wall_time_s": time.perf_counter() - t0}
+        info[method]["peak_torque_Nm"] = _peak(designs[method]["torque"], designs[method]["T"])
+        log(f"  {LABELS[method]} at its own minimum time: T = {designs[method]['T']:.4f} s, {info[method]['message']} "
+            f"({info[method]['wall_time_s']:.1f} s), peak |tau| {info[method]['peak_torque_Nm']:.4g} N·m")
+    return {"designs": designs, "summary": {"torque_bound_Nm": b, "rigid_bang_bang_s": T_r, "designs": info}}
 
 
 def _ocp_design(problem, robot, method, T, final, rigid_traj):
@@ -276,13 +350,17 @@ def _evaluate(f, t):
 def replay_all(problem, study, *, progress=True, log=print) -> list[dict]:
     """Every design on every plant of ``replay.errors``: one case per error, serially or on
     a local Dask cluster of ``replay.workers`` processes; rows in case order."""
+    entries = [{"comparison": "equal_time", "method": m, "T": study["T"], "torque": tq}
+               for m, tq in study["designs"].items()]
+    entries += [{"comparison": "own_minimum_time", "method": m, "T": d["T"], "torque": d["torque"]}
+                for m, d in study.get("own_time", {}).items()]
     payload = {"spec": problem.robot_spec, "parameter": problem.parameter, "nominal": problem.nominal_value,
-               "designs": study["designs"], "T": study["T"], "span": study["span"], "q0": study["q0"],
-               "dt": problem.replay_dt}
+               "entries": entries, "settle": problem.settle, "q0": study["q0"], "dt": problem.replay_dt}
+    order = [(e["comparison"], e["method"]) for e in entries]
     cases = [(k + 1, {"error": e}) for k, e in enumerate(problem.errors)]
     batches = [[c] for c in cases]
     where = "this process" if problem.workers == 1 else f"a local Dask cluster of {problem.workers} workers"
-    log(f"  replays: {len(study['designs'])} designs on "
+    log(f"  replays: {len(entries)} designs on "
         f"{len(cases)} plants ({problem.parameter} x (1 + error), errors {problem.errors[0]:+g} ... "
         f"{problem.errors[-1]:+g}) on {where}")
     bar = _bar(len(cases), progress, problem.name)
@@ -290,33 +368,35 @@ def replay_all(problem, study, *, progress=True, log=print) -> list[dict]:
 
     def done(batch_rows):
         for r in batch_rows:
-            rows[(r["case"], r["method"])] = r
+            rows[(r["case"], r["comparison"], r["method"])] = r
         bar.update(1)
         first = batch_rows[0]
         log(f"    error {first['error']:+.3f}: " + ", ".join(
-            f"{r['method']} {r['residual_tip_m']:.3g} m" for r in batch_rows))
+            f"{r['method']}{'' if r['comparison'] == 'equal_time' else ' (own T)'} {r['residual_tip_m']:.3g} m"
+            for r in batch_rows))
 
     try:
         if problem.workers == 1:
             for batch in batches:
                 done(replay_batch(payload, batch))
         else:
-            _run_on_dask(payload, batches, problem.workers, None, lambda rs: done(_expand_failed(rs, study)),
+            _run_on_dask(payload, batches, problem.workers, None, lambda rs: done(_expand_failed(rs, entries)),
                          task=replay_batch)
     finally:
         bar.close()
-    ordered = [rows[k] for k in sorted(rows, key=lambda k: (k[0], list(study["designs"]).index(k[1])))]
+    ordered = [rows[k] for k in sorted(rows, key=lambda k: (k[0], order.index(k[1:])))]
     return _with_ratios(ordered)
 
 
-def _expand_failed(rows, study):
-    """A batch lost with its worker comes back as one row per case: one per method."""
+def _expand_failed(rows, entries):
+    """A batch lost with its worker comes back as one row per case: one per design."""
     out = []
     for r in rows:
         if "method" in r:
             out.append(r)
         else:
-            out += [{**{c: math.nan for c in COLUMNS}, **r, "method": m} for m in study["designs"]]
+            out += [{**{c: math.nan for c in COLUMNS}, **r, "comparison": e["comparison"], "method": e["method"],
+                     "T_s": e["T"]} for e in entries]
     return out
 
 
@@ -335,21 +415,22 @@ def replay_batch(payload: dict, batch: list) -> list[dict]:
     from ..model.chain import parameter_value
 
     out = []
-    T, span, dt = payload["T"], payload["span"], payload["dt"]
-    n_move = max(1, round(T / dt))
-    step = T / n_move
-    t_eval = step * np.arange(0, round(span / step) + 1)
     for case, values in batch:
         e = float(values["error"])
         value = payload["nominal"] * (1.0 + e)
         p = np.array([value if name == payload["parameter"] else parameter_value(payload["spec"], name)
                       for name in plant.parameters])
-        for method, torque in payload["designs"].items():
+        for entry in payload["entries"]:
             t0 = time.perf_counter()
-            row = {"case": case, "error": e, "value": value, "method": method, "residual_tip_m": math.nan,
-                   "residual_deflection_rad": math.nan, "energy_at_T_J": math.nan, "status": "ok", "message": ""}
+            T = entry["T"]
+            step = T / max(1, round(T / payload["dt"]))           # T on the output grid
+            t_eval = step * np.arange(0, round((T + payload["settle"]) / step) + 1)
+            row = {"case": case, "error": e, "value": value, "comparison": entry["comparison"],
+                   "method": entry["method"], "T_s": T, "residual_tip_m": math.nan, "residual_deflection_rad": math.nan,
+                   "energy_at_T_J": math.nan, "status": "ok", "message": ""}
             try:
-                run = simulate(plant, float(t_eval[-1]), torque=torque, q0=payload["q0"], p=p, t_eval=t_eval, **SIM)
+                run = simulate(plant, float(t_eval[-1]), torque=entry["torque"], q0=payload["q0"], p=p, t_eval=t_eval,
+                               **SIM)
                 if not run.success:
                     row.update(status="failed", message=_one_line(run.message))
                 else:
@@ -367,9 +448,11 @@ def replay_batch(payload: dict, batch: list) -> list[dict]:
 
 
 def _with_ratios(rows):
-    rigid = {r["case"]: r for r in rows if r["method"] == "rigid"}
+    """Each residual as a fraction of the rigid feedforward's on the same plant, in the same
+    comparison (equal time, or each at its own minimum time)."""
+    rigid = {(r["case"], r["comparison"]): r for r in rows if r["method"] == "rigid"}
     for r in rows:
-        ref = rigid.get(r["case"])
+        ref = rigid.get((r["case"], r["comparison"]))
         for col, src in (("tip_ratio_to_rigid", "residual_tip_m"), ("deflection_ratio_to_rigid",
                                                                     "residual_deflection_rad")):
             r[col] = r[src] / ref[src] if ref is not None and ref[src] > 0 else math.nan
@@ -380,15 +463,16 @@ def _aggregate(problem, rows) -> dict:
     """Per method: the residuals at every error, and the worst ratio to the rigid
     feedforward's over |error| ≤ 20 % (and over the whole range)."""
     out = {}
-    for method in problem.methods:
-        mine = [r for r in rows if r["method"] == method]
-        entry = {"errors": [r["error"] for r in mine], "residual_tip_m": [r["residual_tip_m"] for r in mine],
+    for comparison, method in dict.fromkeys((r["comparison"], r["method"]) for r in rows):
+        mine = [r for r in rows if r["method"] == method and r["comparison"] == comparison]
+        entry = {"T_s": mine[0]["T_s"], "errors": [r["error"] for r in mine],
+                 "residual_tip_m": [r["residual_tip_m"] for r in mine],
                  "residual_deflection_rad": [r["residual_deflection_rad"] for r in mine]}
         for label, bound in (("within_20pct", 0.2 + 1e-9), ("all", math.inf)):
             ratios = [r["tip_ratio_to_rigid"] for r in mine if abs(r["error"]) <= bound]
             entry[f"worst_tip_ratio_to_rigid_{label}"] = float(np.nanmax(ratios)) if ratios and not \
                 np.all(np.isnan(ratios)) else math.nan
-        out[method] = entry
+        out[method if comparison == "equal_time" else f"{method} (own minimum time)"] = entry
     return out
 
 
@@ -403,11 +487,14 @@ def _write_rows(path, rows) -> Path:
     return write_atomically(path, "\n".join(lines) + "\n")
 
 
-def _write_designs(path, study) -> Path:
-    """Every design's torque (N·m) on a grid of 2000 steps over [0, T + settle] s."""
-    t = np.linspace(0.0, study["span"], 2001)
-    names = list(study["designs"])
-    cols = [[_evaluate(study["designs"][m][0], x) for x in t] for m in names]
+def _write_designs(path, study, own: bool = False) -> Path:
+    """Every design's torque (N·m) on a grid of 2000 steps over [0, T + settle] s (``own``: the
+    designs at their own minimum time, over the longest of them)."""
+    torques = {m: d["torque"] for m, d in study["own_time"].items()} if own else study["designs"]
+    span = max(d["T"] for d in study["own_time"].values()) + study["span"] - study["T"] if own else study["span"]
+    t = np.linspace(0.0, span, 2001)
+    names = list(torques)
+    cols = [[_evaluate(torques[m][0], x) for x in t] for m in names]
     lines = ["t_s," + ",".join(f"tau_{m}_Nm" for m in names)]
     lines += [",".join(f"{v:.10g}" for v in row) for row in zip(t, *cols)]
     return write_atomically(path, "\n".join(lines) + "\n")
