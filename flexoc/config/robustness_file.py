@@ -118,6 +118,10 @@ class MinimumTimeIn(InputModel):
 
     torque_bound: Positive = Field(json_schema_extra={"x-unit": "N·m"})
     """|τ| ≤ torque_bound for every method: the rigid bang-bang (applied or shaped) and the OCPs' bound."""
+    method: Literal["bisection", "nlp"] = "bisection"
+    """How the OCPs' minimum time is found (flexoc.solvers.ocp.minimum_time): bisection on T, or one free-time NLP
+    with bisection as the fallback (on the single-link slew the free-time NLP stops at a verified T whose torque
+    bound is not active: a local answer, 43 % above the bisection's)."""
 
 
 class RobustnessProblemFileIn(InputModel):
@@ -196,6 +200,7 @@ class RobustnessProblemSpec(RobotFileSpec):
     workers: int
     torque_bound: float | None = None
     """N·m; None: no comparison at each method's own minimum time."""
+    minimum_time_method: str = "bisection"
 
 
 def robustness_problem(data, file, base, robot_over) -> RobustnessProblemSpec:
@@ -234,4 +239,5 @@ def robustness_problem(data, file, base, robot_over) -> RobustnessProblemSpec:
                                  prob.shaper.vtol, prob.ocp.intervals, prob.ocp.degree, dict(prob.ocp.solver_options),
                                  tuple(prob.robust.factors), prob.robust.mode, prob.robust.weight, tuple(plants),
                                  errors, prob.replay.settle, prob.replay.dt_out, prob.replay.workers,
-                                 prob.minimum_time.torque_bound if prob.minimum_time else None)
+                                 prob.minimum_time.torque_bound if prob.minimum_time else None,
+                                 prob.minimum_time.method if prob.minimum_time else "bisection")

@@ -175,9 +175,18 @@ def own_minimum_time(problem, robot: Robot, study: dict, *, log=print) -> dict:
     the rigid model's bang-bang (+b for T_r/2, −b after, T_r = 2√(|θ| J / b), J the rigid
     model's inertia: exact for a linear rigid model, which is checked), applied as is or shaped
     (the shapers' amplitudes are positive and sum to 1, so the shaped torque keeps the bound;
-    T = T_r + the shaper's duration); the nominal and robust OCPs through
-    :func:`flexoc.solvers.ocp.minimum_time` (one free-time NLP from the fixed-horizon solution
-    at the upper bound, bisection as the fallback) in [0.9 T_r, T_r + 2/f₁]."""
+    T = T_r + the shaper's duration); the nominal OCP through
+    :func:`flexoc.solvers.ocp.minimum_time` (``minimum_time.method``: bisection on T, or one
+    free-time NLP from the fixed-horizon solution at the upper bound with bisection as the
+    fallback) in [T_r, T_r + 1/f₁]: no move of the
+    flexible robot is shorter than T_r (its angular momentum about the axis obeys dH/dt = τ as
+    the rigid model's does, and the inertia-weighted mean angle must turn by θ: exact for the
+    linearised robot, the exact geometry changing the inertia at second order in the
+    deflection), and T_r + 1/f₁
+    is the EI-shaped bang-bang's duration. The robust OCP: in mode ``constraints`` likewise
+    (every plant must end at rest); in mode ``penalty`` the plants constrain nothing, so its
+    shortest move is the nominal OCP's T, at which it is solved (the plants' vibration then
+    penalised as at equal time)."""
     from ..errors import ModelError
     from ..solvers.ocp import minimum_time
 
@@ -198,7 +207,7 @@ def own_minimum_time(problem, robot: Robot, study: dict, *, log=print) -> dict:
     f1 = study["summary"]["first_frequency_Hz"]
     zeta = study["summary"]["damping_ratio"]
     hold = study["hold"]
-    designs, info = {}, {}
+    designs, info, nominal_traj = {}, {}, None
     log(f"  own minimum time under |tau| <= {b:g} N·m: rigid bang-bang T_r = {T_r:.4f} s")
     for method in problem.methods:
         t0 = time.perf_counter()
@@ -218,13 +227,24 @@ def own_minimum_time(problem, robot: Robot, study: dict, *, log=print) -> dict:
         else:
             final = {robot.coordinates[i]: float(q0[i]) + problem.slew
                      for i in (robot.link_indices[0], robot.motor_indices[0])}
-            base = dict(horizon=T_r + 2.0 / f1, intervals=problem.intervals, degree=problem.degree, final=final,
-                        rest_to_rest=True, effort=1.0, torque_bounds=(-b, b), time_bounds=(0.9 * T_r, T_r + 2.0 / f1),
-                        solver_options=dict(problem.solver_options))
+            lo, hi = T_r, T_r + 1.0 / f1
+            base = dict(horizon=hi, intervals=problem.intervals, degree=problem.degree, final=final,
+                        rest_to_rest=True, effort=1.0, torque_bounds=(-b, b), time_bounds=(lo, hi),
+                        # an infeasible trial of the bisection (T near T_r) stops after 200 iterations,
+                        # not 1000; the feasible ones here converge in < 50
+                        solver_options={"max_iter": 200, **problem.solver_options})
             if method == "robust_ocp":
                 base.update(plants=[Robot(spec) for spec in problem.robust_specs], robust=problem.robust_mode,
                             robust_weight=problem.robust_weight)
-            traj, stats, trials = minimum_time(OCP(robot, **base), 0.9 * T_r, T_r + 2.0 / f1, log=log)
+            nominal_T = designs.get("nominal_ocp", {}).get("T")
+            if method == "robust_ocp" and problem.robust_mode == "penalty" and nominal_T is not None:
+                traj, stats = solve_ocp(OCP(robot, **{**base, "horizon": nominal_T}), guess=nominal_traj)
+                trials = [(nominal_T, stats.success, "the nominal OCP's minimum time (penalty mode)")]
+            else:
+                traj, stats, trials = minimum_time(OCP(robot, **base), lo, hi, method=problem.minimum_time_method,
+                                                   log=log)
+            if method == "nominal_ocp":
+                nominal_traj = traj
             T = float(stats.horizon)
             designs[method] = {"T": T, "torque": torque_input(traj, until=T + problem.settle)}
             info[method] = {"success": bool(stats.verified), "T_s": T, "message": stats.message,
