@@ -121,7 +121,7 @@ class MinimumTimeIn(InputModel):
     method: Literal["bisection", "nlp"] = "bisection"
     """How the OCPs' minimum time is found (flexoc.solvers.ocp.minimum_time): bisection on T, or one free-time NLP
     with bisection as the fallback (on the single-link slew the free-time NLP stops at a verified T whose torque
-    bound is not active: a local answer, 43 % above the bisection's)."""
+    bound is not active: 3.11 s against the bisection's 2.09 s)."""
 
 
 class RobustnessProblemFileIn(InputModel):
