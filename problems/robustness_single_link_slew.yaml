@@ -6,8 +6,10 @@
 # shaper's duration (one period, 1.13 s) = 2.63 s. Each is replayed on plants with k off by -30 % ...
 # +30 % (13 plants), and the residual tip vibration over the 3 s after T is compared; then again
 # with each method at its own minimum time under a torque bound.
-# Two bending modes (0.885, 3.47 and 19.3 Hz with the joint): three add a 38 Hz mode that makes
-# every OCP several times slower and changes the residuals by little (docs/studies.md).
+# Two bending modes (frequencies 0.885, 3.47 and 19.3 Hz with the joint), for run time: the robust
+# OCP takes ~45 s with two (three were not timed). Three modes give 0.885, 3.47, 9.85 and 38.2 Hz:
+# the two-mode model lacks the 9.85 Hz mode; tests/test_ge_links.py replays the robust torque on the
+# converged, geometrically exact beam, which has it (docs/studies.md).
 kind: robustness
 name: robustness_single_link_slew
 description: 90-degree slew of the flexible single link, k off by -30 ... +30 %

@@ -22,6 +22,11 @@ Hz, and damping ratio ζ):
 
 After T every torque is the holding torque of the end configuration (zero in the plane).
 
+With ``minimum_time: {torque_bound: b}`` every method is designed once more at its own
+shortest move under |τ| ≤ b (:func:`own_minimum_time`: the rigid bang-bang applied or shaped,
+the OCPs' minimum time) and replayed the same way; the rows say which comparison they belong
+to (``equal_time`` or ``own_minimum_time``) and their T.
+
 Replays: for each relative error e of ``replay.errors`` the plant is the nominal robot
 with the parameter × (1 + e) (a symbolic parameter: one model serves every plant); every
 design is simulated on it (IDAS, rtol 1e-10) to T + ``settle`` and the residual vibration
@@ -31,9 +36,10 @@ frame), the largest |spring deflection| |q_motor − q_link| (rad), the vibratio
 per error) run serially or on Dask like a sweep (:mod:`flexoc.runners.sweeps`), with a
 progress bar.
 
-Files: ``robustness.csv`` (one row per error and method), ``designs.csv`` (every design's
-torque on a common grid), ``summary.json``, ``robustness.png`` (residual against the error,
-log axis, with 5 % of the rigid feedforward's marked).
+Files: ``robustness.csv`` (one row per error, comparison and method), ``designs.csv`` (every
+design's torque on a common grid; ``designs_own_minimum_time.csv`` likewise), ``summary.json``,
+``robustness.png`` (residual against the error, log axis, with 5 % of the rigid feedforward's
+marked; a panel per comparison).
 """
 
 from __future__ import annotations
