@@ -70,7 +70,7 @@ def test_the_nominal_ocp_is_at_rest_on_its_own_model_and_not_elsewhere(study):
     # on its own model the optimum ends at rest up to its discretisation (re-simulation agrees to
     # ~1e-5 rad): measured 7e-5 of the rigid feedforward's; 1e-3 leaves a margin of 14x
     assert nominal[at] < 1e-3 * rigid[at]
-    # off the model the vibration comes back: 10 % off leaves > 1000x more than at 0 %
+    # off the model the vibration comes back: 10 % off leaves > 1000x more than at 0 % (measured 3400x)
     assert np.all(np.delete(nominal, at) > 1e3 * nominal[at])
 
 
@@ -81,7 +81,7 @@ def test_zvd_is_flatter_than_zv(study):
     which is why the ZV residual at 0 % is not 0; the spread over ± 20 % shows the difference."""
     _, rows, _ = study
     zv, zvd = residuals(rows, "zv"), residuals(rows, "zvd")
-    assert np.ptp(zvd) < 0.5 * np.ptp(zv)        # measured 0.34x
+    assert np.ptp(zvd) < 0.5 * np.ptp(zv)        # measured 0.35x
     assert zvd.max() < zv.max()
     at = ERRORS.index(0.0)
     assert zv[at] == zv.min()                    # ZV is best at its design point
