@@ -225,14 +225,15 @@ def test_slew_problem_ends_with_less_than_1e_8_joule(tmp_path):
 
 def test_three_link_circle_by_minimum_effort_within_the_drives_limits(tmp_path):
     """problems/ocp_three_link_circle.yaml (the first quarter of the paper's circle, 5 s) with
-    the drives' limits (|τ| ≤ 5 kN·m, |τ̇| ≤ 1.5 kN·m/s, motor speeds ≤ 1.5 rad/s, spring
-    wind-up ≤ 3.5 rad — the DAE answer keeps within all of them): the minimum-effort motion
+    the drives' limits (|τ| ≤ 5 kN·m, motor speeds ≤ 1.5 rad/s, spring wind-up ≤ 3.5 rad —
+    the DAE answer keeps within all of them; imposed 3 % inside): the minimum-effort motion
     stays on the circle to 1e-6 m (optimiser at the nodes, and the IDAS re-simulation of its
     torques), agrees with its re-simulation to 1e-4 rad / 1e-4 m, violates no limit in the
     re-simulation (4 samples per interval), and costs less than the fixed-heading DAE answer,
-    which starts from the same state and is one of its feasible motions. Without limits the
-    optimum (0.227 × the DAE effort) rang the rotors at up to 38 rad/s; with them it stays
-    within 1.5 rad/s. The problem does not end at rest, so no residual vibration is reported."""
+    which starts from the same state and is one of its feasible motions (measured 0.338 × its
+    effort). Without limits the optimum (0.227 × the DAE effort) rang the rotors at up to
+    38 rad/s; with them motor 1 runs at its speed limit. The problem does not end at rest, so
+    no residual vibration is reported."""
     import json
 
     from flexoc.cli import main
@@ -247,7 +248,8 @@ def test_three_link_circle_by_minimum_effort_within_the_drives_limits(tmp_path):
     assert o["effort_N2m2s"] < s["inverse_reference"]["effort_N2m2s"]
     assert s["inverse_reference"]["path_error_max_m"] < 1e-6 and s["inverse_reference"]["within_limits"]
     names = {u["name"] for u in o["limits"]}
-    assert {"torque 1", "torque rate 1", "v_q1_motor upper", "spring deflection 1"} <= names
+    assert {"torque 1", "v_q1_motor upper", "spring deflection 1"} <= names
+    assert "v_q1_motor lower" in o["active_limits"]
     assert not [u for u in o["limits"] if u["violated"]]
     speeds = [u for u in o["limits"] if u["name"].startswith("v_q") and "motor" in u["name"]]
     assert max(max(abs(u["peak_resimulated"]), abs(u["peak"])) for u in speeds) <= 1.5 * (1 + 1e-3)

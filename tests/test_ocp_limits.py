@@ -91,13 +91,13 @@ def test_tip_deflection_limit_on_the_flexible_link():
 
 
 def test_a_margin_keeps_the_motion_between_the_points_within_the_limit():
-    """limit_margin imposes a limit a fraction inside its value at the collocation points;
-    the use is still measured against the value itself: the speed-capped double integrator
-    with a 2 % margin cruises at 0.588 rad/s and reports the 0.6-rad/s limit as not reached."""
+    """limit_margin imposes a limit a fraction inside its value at the collocation points:
+    the speed-capped double integrator with a 2 % margin cruises at 0.588 rad/s; the limit is
+    active (the imposed value is reached) and not violated (the motion keeps below 0.6)."""
     traj, stats = solve_ocp(OCP(double_integrator(), horizon=T, intervals=40, final={"q1": THF}, rest_to_rest=True,
                                 effort=1.0, motor_speed_limit=0.6, limit_margin=0.02))
     u = use(stats, "v_q1 upper")
-    assert stats.verified and not u.active and not u.violated
+    assert stats.verified and u.active and not u.violated and u.peak_resimulated < 0.6
     assert np.max(traj.column("v_q1")) == pytest.approx(0.588, abs=1e-6)
 
 

@@ -123,17 +123,20 @@ def point_bounds(lims: ResolvedLimits):
 def use(lims: ResolvedLimits, robot, traj, resim=None, tol: float = 1e-3) -> list[LimitUse]:
     """The use of every limit by the optimiser's trajectory ``traj`` and, if given, by its
     re-simulation ``resim`` (a denser sample of the motion). Active: the peak reaches the
-    limit to 0.1 %; violated: the re-simulation exceeds it by more than ``tol`` (relative)."""
+    value imposed on the grid (the limit, or inside it by the margin) to 0.1 %; violated: the
+    re-simulation exceeds the limit itself by more than ``tol`` (relative)."""
     out = []
 
-    def add(name, unit, limit, peak_of, sense=1.0):
-        """sense +1: an upper limit (peak = max); −1: a lower one (peak = min)."""
+    def add(name, unit, limit, peak_of, sense=1.0, imposed=None):
+        """sense +1: an upper limit (peak = max); −1: a lower one (peak = min). Active: the
+        peak reaches the value imposed on the grid (the limit, or inside it by the margin)."""
         scale = abs(limit) if limit else 1.0
+        imposed = (1 - lims.margin) * limit if imposed is None else imposed
         peak = peak_of(traj)
         u = LimitUse(name, unit, float(limit), float(peak), sense=sense)
         if resim is not None:
             u.peak_resimulated = float(peak_of(resim))
-        u.active = bool(sense * (peak - limit) >= -1e-3 * scale)
+        u.active = bool(sense * (peak - imposed) >= -1e-3 * scale)
         u.violated = bool(resim is not None and sense * (u.peak_resimulated - limit) > tol * scale)
         out.append(u)
 
@@ -150,15 +153,16 @@ def use(lims: ResolvedLimits, robot, traj, resim=None, tol: float = 1e-3) -> lis
                 add(f"torque rate {i + 1}", "N·m/s", m,
                     lambda tr, i=i: np.max(np.abs(np.diff(tr.tau[:, i]) / np.diff(tr.t)), initial=0.0))
     nq = robot.nq
+    shrunk = imposed_state_bounds(lims)
     for k, (lo, hi) in sorted(lims.state.items()):
         name = lims.state_names[k]
         base = name[2:] if name.startswith("v_") else name
         unit = ("rad" if base.startswith("q") else "") + ("/s" if name.startswith("v_") else "")
         col = (lambda tr, k=k: tr.q[:, k]) if k < nq else (lambda tr, k=k: tr.v[:, k - nq])
         if np.isfinite(hi):
-            add(f"{name} upper", unit, hi, lambda tr, c=col: np.max(c(tr)))
+            add(f"{name} upper", unit, hi, lambda tr, c=col: np.max(c(tr)), imposed=shrunk[k][1])
         if np.isfinite(lo):
-            add(f"{name} lower", unit, lo, lambda tr, c=col: np.min(c(tr)), sense=-1.0)
+            add(f"{name} lower", unit, lo, lambda tr, c=col: np.min(c(tr)), sense=-1.0, imposed=shrunk[k][0])
     for name, unit, f, limit, squared in lims.points:
         def peak(tr, f=f, squared=squared):
             vals = np.array(f.map(len(tr.t))(tr.q.T, tr.v.T)).ravel()

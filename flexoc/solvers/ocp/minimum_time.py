@@ -119,7 +119,8 @@ def minimum_time(problem: OCP, t_min: float, t_max: float, *, method: str = "nlp
     ``method="nlp"``: solve the fixed-horizon problem at ``t_max`` (feasible, else nothing
     is) and at 1.1 × the rigid-body estimate of the shortest move (:func:`rigid_estimate`,
     from the first solution's peak torques), then one NLP with the final time free from that
-    solution; if IPOPT does not converge or the answer is not verified, fall back to the
+    solution; if IPOPT does not converge, the answer is not verified, or no limit is active
+    in it (a local optimum: the shortest move presses on a limit), fall back to the
     bisection. ``"bisection"``:
     bisection on T (:func:`bisection`). Returns the solution, its stats and the trials
     [(T, feasible, how)].
@@ -149,9 +150,12 @@ def minimum_time(problem: OCP, t_min: float, t_max: float, *, method: str = "nlp
             start = near
     traj, stats = free_time(replace(problem, time_bounds=(t_min, t_max)), start, log=log)
     trials.append((stats.horizon, stats.verified, "free"))
-    if stats.verified:
+    pressed = [u.name for u in stats.limits if u.active]
+    if stats.verified and pressed:
         return traj, stats, trials
     if log:
-        log(f"    the free-time NLP did not give a verified answer ({stats.message}); bisection instead")
+        why = (f"not a verified answer ({stats.message})" if not stats.verified else
+               f"T = {stats.horizon:.4f} s with no limit active — a local optimum: the shortest move presses on a limit")
+        log(f"    the free-time NLP gave {why}; bisection instead")
     traj, stats, more = bisection(problem, t_min, t_max, rel_tol=rel_tol, guess=start, log=log)
     return traj, stats, trials + more

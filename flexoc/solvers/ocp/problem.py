@@ -199,8 +199,9 @@ def grid_fractions(pb) -> np.ndarray:
 @dataclass
 class LimitUse:
     """How a solution uses one limit: its value, the peak reached on the optimiser's grid and
-    in the re-simulation (dense output), and whether it is active (reached to 0.1 %) or
-    violated in the re-simulation (by more than ``tol`` of the limit)."""
+    in the re-simulation (dense output), and whether it is active (the value imposed on the
+    grid — the limit, or inside it by ``limit_margin`` — reached to 0.1 %) or violated in the
+    re-simulation (the limit exceeded by more than 0.1 %)."""
 
     name: str
     unit: str
