@@ -350,8 +350,8 @@ def _drive_figure(robot, traj, reference, limits, problem, out, plt):
                 for sign in (1, -1):
                     axes[1, 0].axhline(sign * u.limit, ls="--", lw=0.8, color=line.get_color())
     axes[0, 0].set_ylabel("motor speed (rad/s)")
-    title = f"{problem.name}: drives (solid: optimal" + (", dotted: DAE answer" if reference is not None else "")
-    axes[0, 0].set_title(title + ", dashed: limits)")
+    title = "drives — solid: optimal" + (", dotted: DAE answer" if reference is not None else "")
+    axes[0, 0].set_title(title + ", dashed: limits", fontsize=10)
     if flexible:
         axes[1, 0].set_ylabel("q_motor − q_link (rad)")
     axes[-1, 0].set_xlabel("t (s)")

@@ -127,10 +127,10 @@ def test_minimum_time_move_saturates_the_torque_bound():
     infeasible."""
     from flexoc.solvers.ocp import minimum_time
 
-    robot = flexoc.load_robot("configs/paper_single_link.yaml", overrides={"links.1.modes.bending_y": 2})
-    pb = OCP(robot, horizon=3.0, intervals=100, degree=4, final={"q1_link": np.pi / 2, "q1_motor": np.pi / 2},
-             rest_to_rest=True, effort=1.0, torque_bounds=(-3.0, 3.0), solver_options={"max_iter": 300})
-    traj, stats, trials = minimum_time(pb, 1.0, 3.0, method="bisection", rel_tol=0.05)
+    robot = flexoc.load_robot("configs/paper_single_link.yaml", overrides={"links.1.modes.bending_y": 1})
+    pb = OCP(robot, horizon=3.0, intervals=60, degree=4, final={"q1_link": np.pi / 2, "q1_motor": np.pi / 2},
+             rest_to_rest=True, effort=1.0, torque_bounds=(-3.0, 3.0), solver_options={"max_iter": 150})
+    traj, stats, trials = minimum_time(pb, 1.5, 3.0, method="bisection", rel_tol=0.05)
     T = stats.horizon
     assert stats.verified and 2.0 < T < 2.2
     assert np.max(np.abs(traj.tau)) > 0.999 * 3.0

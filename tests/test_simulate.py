@@ -110,13 +110,15 @@ def test_prescribed_motion_reports_the_reaction_torque():
 
 
 def test_a_failed_integration_returns_the_partial_trajectory():
+    """The torque log(1 − t) is singular at t = 1 s: IDAS fails there (max_num_steps 2e4:
+    with the default 1e6 it takes 33 s to give up in the same place)."""
     robot = flexoc.load_robot(PAPER)
-    traj = simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, progress=True)
+    traj = simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, progress=True, max_num_steps=20_000)
     assert not traj.success and traj.status == -1
     assert "IDAS failed between t = " in traj.message and "Try:" in traj.message
     assert 0.5 < traj.t[-1] < 1.0 + 1e-9
     with pytest.raises(flexoc.SolverError, match="failed between"):
-        simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, raise_on_failure=True)
+        simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, raise_on_failure=True, max_num_steps=20_000)
 
 
 def test_idas_and_cvodes_agree():
