@@ -3,7 +3,7 @@
 # fixed-horizon problem at 3 s, again at 1.1 x the rigid-body estimate of the shortest move,
 # then one NLP with the final time free from there (T* = 2.0868 s); minimum_time: bisection —
 # bisection on the horizon, each trial a bounded minimum-effort problem (feasible or not),
-# T* within 0.5 % (2.0938 s), about 4x slower (benchmarks/bench_ocp.py). The shortest move
+# T* within 0.5 % (2.0938 s), 11x slower (13.7 s against 150.9 s, benchmarks/bench_ocp.py). The shortest move
 # saturates the torque bound. (From the 3-s solution directly, the free-time NLP takes 276
 # iterations, or finds a local optimum at 2.60 s: docs/ocp.md.)
 kind: ocp
