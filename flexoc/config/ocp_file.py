@@ -245,7 +245,8 @@ def ocp_problem(data, file, base, robot_over) -> OCPProblemSpec:
         load = robot_loader(prob.robot, base)
         plants = tuple(_plant_spec(load, {**prob.set, **robot_over}, ps, k, file)
                        for k, ps in enumerate(prob.robust.plants, start=1))
-    opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme", "refine_start",
+    opts = prob.model_dump(include={"horizon", "free_time", "time_bounds", "intervals", "degree", "scheme",
+                                    "refine_start",
                                     "initial", "final", "rest_to_rest", "torque_bounds", "torque_rate_bounds",
                                     "state_bounds", "solver_options", "path_stabilization", "torque_form",
                                     "torque_scale", "motor_speed_limit", "deflection_limit", "tip_deflection_limit",

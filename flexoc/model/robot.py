@@ -320,7 +320,8 @@ class Robot:
     def energy(self, q, v, p=None) -> dict:
         """Energies in J: ``kinetic`` (links, joint and tip masses, rotors), ``elastic``
         (links and joint springs) and ``gravity`` (potential, zero at the base origin)."""
-        out = self.functions["energy"](q=self.check_vector(q, self.nq, "q"), v=self.check_vector(v, self.nq, "v"), p=self._p(p))
+        out = self.functions["energy"](q=self.check_vector(q, self.nq, "q"), v=self.check_vector(v, self.nq, "v"),
+                                       p=self._p(p))
         return {k: float(out[k]) for k in ("kinetic", "elastic", "gravity")}
 
     def end_effector(self, q) -> np.ndarray:
@@ -390,7 +391,10 @@ class Robot:
         if motors not in ("free", "locked"):
             raise ModelError(f"`motors` must be 'free' or 'locked', got {motors!r}")
         p = self._p(p)
-        q = self.static_equilibrium(q, p) if equilibrium else (self.q0() if q is None else self.check_vector(q, self.nq, "q"))
+        if equilibrium:
+            q = self.static_equilibrium(q, p)
+        else:
+            q = self.q0() if q is None else self.check_vector(q, self.nq, "q")
         K = np.array(self.functions["stiffness"](q, p)[0])
         M = self.mass_matrix(q, p)
         keep = list(range(self.nq))

@@ -33,29 +33,11 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
     summary = {"problem": problem.name, "source": problem.source, "files": []}
     guess = rigid_traj = reference = None
     if problem.compare_inverse is not None:
-        # the DAE answer with the redundancy resolved by the extra constraints; the OCP
-        # starts where it starts, so that it is one of the OCP's feasible motions
-        ci = problem.compare_inverse
-        T, N, d = opts["horizon"], opts["intervals"], opts["degree"]
-        reference = inverse_dynamics(robot, problem.path[0], extra=list(problem.path[1:]) + list(ci["extra"]),
-                                     t_final=T, dt_out=T / (N * d), q_guess=ci["q_guess"] or None,
-                                     stabilization=ci["stabilization"], progress=progress)
-        if not reference.success:
-            raise SolverError(f"compare_inverse: the DAE inverse failed: {reference.message}")
-        opts["initial"] = {**{c: float(reference.q[0, j]) for j, c in enumerate(robot.coordinates)},
-                           **{"v_" + c: float(reference.v[0, j]) for j, c in enumerate(robot.coordinates)}}
-        ref_effort = float(np.trapezoid(np.sum(reference.tau**2, axis=1), reference.t))
-        summary["inverse_reference"] = {
-            "constraints": "; ".join(t.describe() for t in (*problem.path, *ci["extra"])),
-            "effort_N2m2s": ref_effort, "max_abs_torque_Nm": [float(x) for x in np.max(np.abs(reference.tau), 0)],
-            "path_error_max_m": float(np.max(reference.column("constraint_residual"))),
-            "wall_time": reference.stats.get("wall_time")}
-        reference.to_csv(out / "inverse_reference.csv")
-        summary["files"].append(os.fspath(out / "inverse_reference.csv"))
-        log(f"  DAE inverse ({summary['inverse_reference']['constraints']}): effort ∫|τ|² = {ref_effort:.4g} N²·m²·s")
+        reference, ref_effort = _inverse_reference(problem, robot, opts, summary, out, progress, log)
     if problem.guess == "rigid" or problem.compare_rigid:
         rig = rigid_model(robot)
-        r_opts = {k: v for k, v in opts.items() if k not in ("initial", "final", "state_bounds", "robust", "robust_weight")}
+        own = ("initial", "final", "state_bounds", "robust", "robust_weight")     # the flexible robot's
+        r_opts = {k: v for k, v in opts.items() if k not in own}
         r_opts["initial"] = {_rigid_name(rig, k): v for k, v in opts["initial"].items() if _rigid_name(rig, k)}
         r_opts["final"] = {_rigid_name(rig, k): v for k, v in opts["final"].items() if _rigid_name(rig, k)}
         rigid_traj, rstats = solve_ocp(OCP(rig, tracking=list(problem.tracking), path=list(problem.path), **r_opts),
@@ -112,6 +94,31 @@ def run_ocp_problem(problem, out: Path, *, progress: bool = True, log=print) -> 
     write_atomically(out / "summary.json", json.dumps(summary, indent=2, default=jsonable))
     log(f"  summary {out / 'summary.json'}")
     return summary
+
+
+def _inverse_reference(problem, robot, opts, summary, out, progress, log):
+    """The DAE answer with the redundancy resolved by compare_inverse's extra constraints;
+    the OCP starts where it starts (``opts["initial"]`` is set), so that it is one of the
+    OCP's feasible motions. Returns (the answer, its effort ∫|τ|² dt in N²·m²·s)."""
+    ci = problem.compare_inverse
+    T, N, d = opts["horizon"], opts["intervals"], opts["degree"]
+    reference = inverse_dynamics(robot, problem.path[0], extra=list(problem.path[1:]) + list(ci["extra"]),
+                                 t_final=T, dt_out=T / (N * d), q_guess=ci["q_guess"] or None,
+                                 stabilization=ci["stabilization"], progress=progress)
+    if not reference.success:
+        raise SolverError(f"compare_inverse: the DAE inverse failed: {reference.message}")
+    opts["initial"] = {**{c: float(reference.q[0, j]) for j, c in enumerate(robot.coordinates)},
+                       **{"v_" + c: float(reference.v[0, j]) for j, c in enumerate(robot.coordinates)}}
+    ref_effort = float(np.trapezoid(np.sum(reference.tau**2, axis=1), reference.t))
+    summary["inverse_reference"] = {
+        "constraints": "; ".join(t.describe() for t in (*problem.path, *ci["extra"])),
+        "effort_N2m2s": ref_effort, "max_abs_torque_Nm": [float(x) for x in np.max(np.abs(reference.tau), 0)],
+        "path_error_max_m": float(np.max(reference.column("constraint_residual"))),
+        "wall_time": reference.stats.get("wall_time")}
+    reference.to_csv(out / "inverse_reference.csv")
+    summary["files"].append(os.fspath(out / "inverse_reference.csv"))
+    log(f"  DAE inverse ({summary['inverse_reference']['constraints']}): effort ∫|τ|² = {ref_effort:.4g} N²·m²·s")
+    return reference, ref_effort
 
 
 def _replays(problem, robot, traj, rigid_traj, stats, opts, summary, out, progress, log) -> dict:

@@ -60,7 +60,7 @@ from ..solvers import shaping
 from ..solvers.ocp import OCP, effort, guess_from_rigid, solve_ocp, torque_input
 from ..solvers.simulate import simulate
 from .ocp import residual_vibration
-from .sweeps import _bar, _one_line, _run_on_dask
+from .sweeps import one_line, progress_bar, run_on_dask
 
 SHAPERS = {"zv": shaping.zv, "zvd": shaping.zvd, "ei": shaping.ei}
 COLUMNS = ("case", "error", "value", "comparison", "method", "T_s", "residual_tip_m", "residual_deflection_rad",
@@ -389,7 +389,7 @@ def replay_all(problem, study, *, progress=True, log=print) -> list[dict]:
     log(f"  replays: {len(entries)} designs on "
         f"{len(cases)} plants ({problem.parameter} x (1 + error), errors {problem.errors[0]:+g} ... "
         f"{problem.errors[-1]:+g}) on {where}")
-    bar = _bar(len(cases), progress, problem.name)
+    bar = progress_bar(len(cases), progress, problem.name)
     rows = {}
 
     def done(batch_rows):
@@ -406,7 +406,7 @@ def replay_all(problem, study, *, progress=True, log=print) -> list[dict]:
             for batch in batches:
                 done(replay_batch(payload, batch))
         else:
-            _run_on_dask(payload, batches, problem.workers, None, lambda rs: done(_expand_failed(rs, entries)),
+            run_on_dask(payload, batches, problem.workers, None, lambda rs: done(_expand_failed(rs, entries)),
                          task=replay_batch)
     finally:
         bar.close()
@@ -458,7 +458,7 @@ def replay_batch(payload: dict, batch: list) -> list[dict]:
                 run = simulate(plant, float(t_eval[-1]), torque=entry["torque"], q0=payload["q0"], p=p, t_eval=t_eval,
                                **SIM)
                 if not run.success:
-                    row.update(status="failed", message=_one_line(run.message))
+                    row.update(status="failed", message=one_line(run.message))
                 else:
                     res = residual_vibration(run, T)
                     row.update(residual_tip_m=res["residual_tip1_amplitude_m"],
@@ -467,7 +467,7 @@ def replay_batch(payload: dict, batch: list) -> list[dict]:
             except KeyboardInterrupt:
                 raise
             except Exception as exc:            # a failed replay is a result, not the end of the study
-                row.update(status="failed", message=_one_line(f"{type(exc).__name__}: {exc}"))
+                row.update(status="failed", message=one_line(f"{type(exc).__name__}: {exc}"))
             row["wall_time_s"] = time.perf_counter() - t0
             out.append(row)
     return out

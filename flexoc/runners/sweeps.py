@@ -305,7 +305,7 @@ class _Worker:
             case = problem.cases[0]
             spec = case.robot_spec.with_values(robot_vals) if robot_vals else case.robot_spec
         except ConfigError as exc:
-            row.update(status="invalid", message=_one_line(exc))
+            row.update(status="invalid", message=one_line(exc))
             return _timed(row, t0)
         try:
             structural = {k: v for k, v in robot_vals.items() if not (k in self.parametric and _numeric(v))}
@@ -321,7 +321,7 @@ class _Worker:
             if seen:
                 traj.success, traj.status, traj.message = False, -2, seen
             if not traj.success:
-                row.update(status="failed", message=_one_line(traj.message))
+                row.update(status="failed", message=one_line(traj.message))
             else:
                 for m in metrics:
                     row[m.name] = m(traj)
@@ -337,7 +337,7 @@ class _Worker:
         except Exception as exc:            # a failing case is a result, not the end of the sweep
             if "KeyboardInterrupt" in str(exc) or interrupt_requested():   # Ctrl-C inside CasADi: an error
                 raise KeyboardInterrupt from None
-            row.update(status="failed", message=_one_line(f"{type(exc).__name__}: {exc}"))
+            row.update(status="failed", message=one_line(f"{type(exc).__name__}: {exc}"))
         return _timed(row, t0)
 
 
@@ -353,7 +353,7 @@ def _timed(row, t0):
     return row
 
 
-def _one_line(text) -> str:
+def one_line(text) -> str:
     return " | ".join(ln.strip() for ln in str(text).strip().splitlines() if ln.strip())[:1000]
 
 
@@ -471,7 +471,7 @@ def _run(plan: SweepPlan, out: Path | None, *, workers, scheduler, resume, retry
             f"in {len(batches)} batch{'es' if len(batches) != 1 else ''} on {where}")
     else:
         log(f"sweep {plan.name}: all {len(plan.cases)} cases are already in the table")
-    bar = _bar(len(pending), progress, plan.name)
+    bar = progress_bar(len(pending), progress, plan.name)
 
     def done(batch_rows):
         for r in batch_rows:
@@ -486,7 +486,7 @@ def _run(plan: SweepPlan, out: Path | None, *, workers, scheduler, resume, retry
                 for batch in batches:
                     done(_run_batch(payload, batch))
             else:
-                _run_on_dask(payload, batches, n_workers if scheduler is None else None, scheduler, done)
+                run_on_dask(payload, batches, n_workers if scheduler is None else None, scheduler, done)
     except BaseException as exc:
         bar.close()
         stopped = isinstance(exc, KeyboardInterrupt)
@@ -572,7 +572,7 @@ def _write_sidecar(plan, out, rows, *, state, workers, scheduler) -> Path:
     return write_atomically(out / SIDECAR, json.dumps(meta, indent=2, default=str))
 
 
-def _bar(total, enabled, name):
+def progress_bar(total, enabled, name):
     class _Null:
         def update(self, n):
             pass
@@ -593,7 +593,7 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _run_on_dask(payload, batches, n_workers, scheduler, done, task=None):
+def run_on_dask(payload, batches, n_workers, scheduler, done, task=None):
     """Submit the batches to Dask and hand each finished batch's rows to ``done``; ``task``
     (payload, batch) -> rows is what each batch runs (default: a simulation sweep's
     :func:`_run_batch`; the robustness study passes its replays)."""
@@ -633,7 +633,7 @@ def _run_on_dask(payload, batches, n_workers, scheduler, done, task=None):
                 rows = fut.result()
             except Exception as exc:          # the worker died (memory, a crash): the batch failed
                 rows = [{"case": cid, **values, "status": "failed", "wall_time_s": math.nan,
-                         "message": _one_line(f"worker lost: {type(exc).__name__}: {exc}")}
+                         "message": one_line(f"worker lost: {type(exc).__name__}: {exc}")}
                         for cid, values in futures[fut]]
             done(rows)
     finally:

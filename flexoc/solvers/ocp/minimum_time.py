@@ -155,7 +155,8 @@ def minimum_time(problem: OCP, t_min: float, t_max: float, *, method: str = "nlp
         return traj, stats, trials
     if log:
         why = (f"not a verified answer ({stats.message})" if not stats.verified else
-               f"T = {stats.horizon:.4f} s with no limit active — a local optimum: the shortest move presses on a limit")
+               f"T = {stats.horizon:.4f} s with no limit active — a local optimum: the shortest move presses on "
+               "a limit")
         log(f"    the free-time NLP gave {why}; bisection instead")
     traj, stats, more = bisection(problem, t_min, t_max, rel_tol=rel_tol, guess=start, log=log)
     return traj, stats, trials + more

@@ -146,9 +146,9 @@ class OCP:
                               ("tip_deflection_limit", len(self.robot.spec.links), "m")):
             per_item(getattr(self, name), n, name, unit)
         if self.torque_rate_bounds is not None and self.torque_form == "collocation":
-            raise ModelError("`torque_rate_bounds` need torque_form='linear': the collocation polynomials may jump at the "
-                             "grid nodes, so their rate is not bounded (measured: 1.33 N·m/s between the samples of a "
-                             "0.9-N·m/s bound)")
+            raise ModelError("`torque_rate_bounds` need torque_form='linear': the collocation polynomials may jump at "
+                             "the grid nodes, so their rate is not bounded (measured: 1.33 N·m/s between the samples "
+                             "of a 0.9-N·m/s bound)")
         if not 0.0 <= self.limit_margin < 0.5:
             raise ModelError(f"`limit_margin` must be a fraction in [0, 0.5), got {self.limit_margin!r}")
         if self.robust not in ROBUST_MODES:

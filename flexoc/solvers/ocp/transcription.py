@@ -32,6 +32,7 @@ from .problem import OCP, OCPStats, grid_fractions, grid_nodes
 from .torques import sample_guess
 from .verify import verify
 
+
 def _stabilised_path(robot, tasks, lam, x0):
     """The path y(q) = ρ(t) in its index-reduced, stabilised form (as flexoc.solvers.inverse):
     Σ_k C(r,k) λ^(k−r) (y⁽ᵏ⁾ − ρ⁽ᵏ⁾) = 0 per constraint, y⁽ᵏ⁾ the Lie derivatives along the
@@ -271,6 +272,64 @@ def _ipopt_options(pb, verbose):
     return opts
 
 
+def _variables(pb, blocks, lims, x_start, Us, UCs, Tfree, tscale):
+    """The NLP's variables and their bounds: every plant's states (the state limits on the
+    plants that carry them, the initial state fixed), the scaled torques, T."""
+    nx, N, d, nu = 2 * pb.robot.nq, pb.intervals, pb.degree, pb.robot.nu
+    xlo, xhi = np.full(nx, -np.inf), np.full(nx, np.inf)
+    for k, (a, b) in limits_mod.imposed_state_bounds(lims).items():
+        xlo[k], xhi[k] = a, b
+    free = (np.full(nx, -np.inf), np.full(nx, np.inf))
+    w, lbw, ubw = [], [], []
+    for X, XC, constrained in blocks:
+        lo, hi = (xlo, xhi) if constrained else free
+        Xlo, Xhi = np.tile(lo[:, None], (1, N + 1)), np.tile(hi[:, None], (1, N + 1))
+        Xlo[:, 0] = Xhi[:, 0] = x_start
+        w += [ca.vec(X), ca.vec(XC)]
+        lbw += [Xlo.ravel(order="F"), np.tile(lo, N * d)]
+        ubw += [Xhi.ravel(order="F"), np.tile(hi, N * d)]
+    ulo, uhi = lims.torque if lims.torque is not None else (np.full(nu, -np.inf), np.full(nu, np.inf))
+    ulo, uhi = (1 - lims.margin) * ulo, (1 - lims.margin) * uhi
+    nUC = N * d if UCs is not None else 0
+    w += [ca.vec(Us)] + ([ca.vec(UCs)] if nUC else []) + ([Tfree] if pb.free_time else [])
+    lbw += [np.tile(ulo / tscale, N + 1 + nUC)] + ([[pb.time_bounds[0]]] if pb.free_time else [])
+    ubw += [np.tile(uhi / tscale, N + 1 + nUC)] + ([[pb.time_bounds[1]]] if pb.free_time else [])
+    return w, np.concatenate(lbw), np.concatenate(ubw)
+
+
+def _initial_point(pb, guess, x_start, nblocks, tau_c, tscale):
+    """The NLP's starting point: the guess's states and torques sampled at the nodes and the
+    collocation points (or straight lines and zero torques), the same for every plant."""
+    robot, N, d, nu = pb.robot, pb.intervals, pb.degree, pb.robot.nu
+    T0 = pb.horizon
+    grid = T0 * grid_nodes(pb)
+    tcol = (grid[:N, None] + tau_c[None, 1:] * (T0 * grid_fractions(pb))[:, None]).ravel()
+    Xg, XCg = _state_guess(robot, pb, guess, x_start, grid, tcol)
+    w0 = [np.r_[Xg.ravel(order="F"), XCg.ravel(order="F")]] * nblocks
+    if guess is not None:
+        Ug = np.array([np.interp(grid, guess.t, guess.tau[:, i]) for i in range(nu)])
+        UCg = np.array([np.interp(tcol, guess.t, guess.tau[:, i]) for i in range(nu)])
+    else:
+        Ug, UCg = np.zeros((nu, N + 1)), np.zeros((nu, N * d))
+    w0 += [(Ug / tscale).ravel(order="F")] + ([(UCg / tscale).ravel(order="F")] if pb.torque_form == "collocation"
+                                              else []) + ([[T0]] if pb.free_time else [])
+    return np.concatenate(w0)
+
+
+def _solutions(pb, wopt, nblocks, tau_c, tscale, Topt, ok, status):
+    """The robot's and every plant's trajectory from the NLP's solution vector."""
+    robot, N, d, nu = pb.robot, pb.intervals, pb.degree, pb.robot.nu
+    nx = 2 * robot.nq
+    nUC = N * d if pb.torque_form == "collocation" else 0
+    nblock = nx * (N + 1) + nx * N * d
+    off = nblock * nblocks
+    Uopt = tscale * wopt[off:off + nu * (N + 1)].reshape(nu, N + 1, order="F")
+    UCopt = tscale * wopt[off + nu * (N + 1):off + nu * (N + 1 + nUC)].reshape(nu, nUC, order="F")
+    return [_trajectory(plant, wopt[k * nblock:k * nblock + nx * (N + 1)].reshape(nx, N + 1, order="F"), Uopt,
+                        UCopt, tau_c, Topt * grid_nodes(pb), ok, status)
+            for k, plant in enumerate([robot, *pb.plants])]
+
+
 def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: float = 1e-4,
               verbose: bool = False) -> tuple[Trajectory, OCPStats]:
     """Transcribe and solve the problem; re-simulate the optimal torques with IDAS (on every
@@ -294,7 +353,6 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     pb = problem
     robot = pb.robot
     nq, nu, N, d = robot.nq, robot.nu, pb.intervals, pb.degree
-    nx = 2 * nq
     colloc = collocation(d, pb.scheme)
     tau_c = colloc[0]
     lims = limits_mod.resolve(pb)
@@ -326,42 +384,9 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     if pb.time_weight:
         J = J + pb.time_weight * T[0]
 
-    # variables and their bounds: every plant's states, the torques, T
-    xlo, xhi = np.full(nx, -np.inf), np.full(nx, np.inf)
-    for k, (a, b) in limits_mod.imposed_state_bounds(lims).items():
-        xlo[k], xhi[k] = a, b
-    free = (np.full(nx, -np.inf), np.full(nx, np.inf))
-    w, lbw, ubw = [], [], []
-    for X, XC, constrained in blocks:
-        lo, hi = (xlo, xhi) if constrained else free
-        Xlo, Xhi = np.tile(lo[:, None], (1, N + 1)), np.tile(hi[:, None], (1, N + 1))
-        Xlo[:, 0] = Xhi[:, 0] = x_start
-        w += [ca.vec(X), ca.vec(XC)]
-        lbw += [Xlo.ravel(order="F"), np.tile(lo, N * d)]
-        ubw += [Xhi.ravel(order="F"), np.tile(hi, N * d)]
-    ulo, uhi = lims.torque if lims.torque is not None else (np.full(nu, -np.inf), np.full(nu, np.inf))
-    ulo, uhi = (1 - lims.margin) * ulo, (1 - lims.margin) * uhi
-    nUC = N * d if UCs is not None else 0
-    w += [ca.vec(Us)] + ([ca.vec(UCs)] if nUC else []) + ([Tfree] if pb.free_time else [])
-    lbw += [np.tile(ulo / tscale, N + 1 + nUC)] + ([[pb.time_bounds[0]]] if pb.free_time else [])
-    ubw += [np.tile(uhi / tscale, N + 1 + nUC)] + ([[pb.time_bounds[1]]] if pb.free_time else [])
-    lbw, ubw = np.concatenate(lbw), np.concatenate(ubw)
+    w, lbw, ubw = _variables(pb, blocks, lims, x_start, Us, UCs, Tfree, tscale)
 
-    # initial guess
-    T0 = pb.horizon
-    frac = grid_fractions(pb)
-    grid = T0 * grid_nodes(pb)
-    tcol = (grid[:N, None] + tau_c[None, 1:] * (T0 * frac)[:, None]).ravel()
-    Xg, XCg = _state_guess(robot, pb, guess, x_start, grid, tcol)
-    w0 = [np.r_[Xg.ravel(order="F"), XCg.ravel(order="F")]] * len(blocks)
-    if guess is not None:
-        Ug = np.array([np.interp(grid, guess.t, guess.tau[:, i]) for i in range(nu)])
-        UCg = np.array([np.interp(tcol, guess.t, guess.tau[:, i]) for i in range(nu)])
-    else:
-        Ug, UCg = np.zeros((nu, N + 1)), np.zeros((nu, N * d))
-    w0 += [(Ug / tscale).ravel(order="F")] + ([(UCg / tscale).ravel(order="F")] if nUC else []) \
-        + ([[T0]] if pb.free_time else [])
-    w0 = np.clip(np.concatenate(w0), lbw, ubw)
+    w0 = np.clip(_initial_point(pb, guess, x_start, len(blocks), tau_c, tscale), lbw, ubw)
 
     glo, ghi = cons.bounds()
     solver = _solver(pb, {"x": ca.vertcat(*w), "f": J, "g": ca.vertcat(*cons.g)}, verbose, tscale)
@@ -378,15 +403,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     Topt = float(wopt[-1]) if pb.free_time else pb.horizon
     stats = OCPStats(ok, status, int(st.get("iter_count", -1)), wall, float(sol["f"]), viol, Topt,
                      plants=len(pb.plants))
-    nblock = nx * (N + 1) + nx * N * d
-    off = nblock * len(blocks)
-    Uopt = tscale * wopt[off:off + nu * (N + 1)].reshape(nu, N + 1, order="F")
-    UCopt = tscale * wopt[off + nu * (N + 1):off + nu * (N + 1 + nUC)].reshape(nu, nUC, order="F")
-    trajs = []
-    for k, plant in enumerate([robot, *pb.plants]):
-        Xs = wopt[k * nblock:k * nblock + nx * (N + 1)].reshape(nx, N + 1, order="F")
-        trajs.append(_trajectory(plant, Xs, Uopt, UCopt, tau_c, Topt * grid_nodes(pb),
-                                 ok, status))
+    trajs = _solutions(pb, wopt, len(blocks), tau_c, tscale, Topt, ok, status)
     traj = trajs[0]
     stats.plant_solutions = trajs[1:]
     if not ok:

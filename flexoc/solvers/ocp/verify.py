@@ -55,7 +55,8 @@ def verify(traj, stats, tol, lims, solutions):
     models = f" on all {len(solutions)} models" if len(solutions) > 1 else ""
     if joint_err > tol or tip_err > tol:
         stats.message = (f"the optimal torques, re-simulated with IDAS{models}, drift from the optimiser's trajectory "
-                         f"by {joint_err:.2e} rad (joint angles) and {tip_err:.2e} m (end effector), above {tol:g}: the "
+                         f"by {joint_err:.2e} rad (joint angles) and {tip_err:.2e} m (end effector), above {tol:g}: "
+                         "the "
                          "transcription is too coarse — use more intervals or a higher degree")
     elif violated:
         stats.message = (f"the re-simulation violates the limits {', '.join(violated)} between the grid points: use "
