@@ -158,8 +158,9 @@ class OCPProblemFileIn(InputModel):
     @classmethod
     def _removed(cls, data):
         if isinstance(data, dict) and data.get("method") == "shooting":
-            raise ValueError("method: shooting was removed (on a flexible link it was 10-50x slower than collocation, "
-                             "and IDAS cannot integrate the intervals: docs/ocp.md); remove the key")
+            raise ValueError("method: shooting was removed (on the flexible slew 50 intervals had not converged after "
+                             "10 minutes, against seconds for collocation, and IDAS cannot integrate the intervals: "
+                             "docs/ocp.md); remove the key")
         return data
 
     @model_validator(mode="after")

@@ -6,9 +6,10 @@ nodes (or a collocation polynomial per interval), so that re-simulating it with 
 reproduces exactly the input the optimiser saw. A robust problem carries one copy of the
 states and the dynamics per plant, all driven by the same torque.
 
-(Multiple shooting was offered and removed: on a flexible link each interval's CVODES
-integration with forward sensitivities made a solve 10–50× slower than collocation, IPOPT
-had only a limited-memory Hessian, and IDAS cannot be used — on the implicit DAE it fails in
+(Multiple shooting was offered and removed: on the flexible slew, with each interval's
+CVODES integration and its forward sensitivities and only a limited-memory Hessian for
+IPOPT, 50 intervals had not converged after 10 minutes, against seconds for collocation;
+and IDAS cannot be used — on the implicit DAE it fails in
 IDACalcIC, IDA_LINESEARCH_FAIL, even from exactly consistent accelerations, and CasADi
 cannot start it without IDACalcIC from initial derivatives that depend on the NLP variables.)
 
