@@ -1,9 +1,10 @@
 """Simulation benchmark (issue 13): flexoc's default ``simulate`` on the paper's single link
 beside the same model written by hand in numpy and integrated by scipy's DOP853, in one run.
 
-Case: configs/paper_single_link.yaml with k = 50 N·m/rad and 4 bending modes (the case of
-the README's earlier tables), τ(t) = sin(πt) N·m for t ≤ 2 s then 0, from rest, 10 s, output
-every 0.01 s. Compared quantities: the link's tip deflection in its own frame (m) and the
+Case: configs/paper_single_link.yaml with k = 50 N·m/rad, 4 bending modes (the case of the
+README's earlier tables) and the paper's second-order field (``geometry: second_order``,
+the model the peer writes by hand; section 2b times the default exact geometry too),
+τ(t) = sin(πt) N·m for t ≤ 2 s then 0, from rest, 10 s, output every 0.01 s. Compared quantities: the link's tip deflection in its own frame (m) and the
 motor and link angles (rad), as max |Δ| over the output grid against a tight reference
 (IDAS rtol 1e-12, atol 1e-14, checked against CVODES and against the numpy model).
 
@@ -62,7 +63,12 @@ from flexoc.solvers.simulator_options import SimulatorOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "paper_single_link.yaml"
-OVERRIDES = {"joints.1.stiffness": 50.0, "links.1.modes.bending_y": 4}
+# the peer writes the paper's second-order (foreshortened) field by hand, so the side-by-side
+# case is flexoc's second_order geometry; section 2b times the default exact geometry
+OVERRIDES = {"joints.1.stiffness": 50.0, "links.1.modes.bending_y": 4, "geometry": "second_order"}
+EXACT_CASES = (("exact geometry (the default), this case's 4 modes", {"joints.1.stiffness": 50.0,
+                                                                      "links.1.modes.bending_y": 4}),
+               ("exact geometry (the default), the shipped file (3 modes)", {}))
 T_FINAL, DT_OUT, T_OFF = 10.0, 0.01, 2.0
 TORQUE = [{"expression": "sin(pi*t)", "from": 0, "to": T_OFF}]
 REF_TOL = (1e-12, 1e-14)
@@ -357,6 +363,24 @@ def section_default(robot, peer, grid, errors, R):
     return wall, pwall, out
 
 
+def section_exact(R):
+    """The default link model (exact geometry): speed of the default call, and its error
+    against its own tight reference. Returns the wall time of the shipped file's."""
+    print("2b. The default call on the default link model (exact geometry), cache warm")
+    print("   " + HEADER)
+    wall = None
+    for label, over in EXACT_CASES:
+        robot = flexoc.load_robot(CONFIG, overrides=over or None)
+        ref, _ = run_flexoc(robot, rtol=REF_TOL[0], atol=REF_TOL[1])
+        errs = Errors(ref.q, tip_of(robot))
+        run_flexoc(robot)
+        tr, wall = run_flexoc(robot, R)
+        s = tr.stats
+        print("   " + row(label, wall, s["steps"], s["residual_evals"], errs.of(tr.q), f"nq = {robot.nq}"))
+    print(f"   → the shipped file by default: {T_FINAL / wall:.0f}× real time\n")
+    return wall
+
+
 def section_study(robot, peer, grid, errors, R, quick):
     print("3. Tolerance study (IDAS, compiled): error of each setting against the reference")
     print(f"   {'rtol':>7s} {'atol':>7s} {'steps':>7s} {'wall [s]':>9s} {'tip [m]':>10s} {'% peak':>8s}"
@@ -611,6 +635,7 @@ def main(argv=None):
     print(f"case: {T_FINAL:g} s, τ = sin(πt) N·m for t ≤ {T_OFF:g} s then 0, output every {DT_OUT} s; best of {R}\n")
     errors = section_reference(robot, peer, grid)
     wall, pwall, _ = section_default(robot, peer, grid, errors, R)
+    exact_wall = section_exact(R)
     table = section_study(robot, peer, grid, errors, R, args.quick)
     section_scaling(robot, errors, R, table)
     section_explicit(robot, peer, grid, errors, R, table, args.quick)
@@ -622,10 +647,13 @@ def main(argv=None):
     print(f"9. Targets ({load()}):")
     d = SimulatorOptions()
     tip, ang = errors.of(run_flexoc(robot)[0].q)
-    checks = [(T_FINAL / wall >= TARGET_REALTIME, f"default simulate ≥ {TARGET_REALTIME:g}× real time: "
-               f"{T_FINAL / wall:.0f}× ({wall:.4f} s for {T_FINAL:g} s; tip error {tip:.1e} m, angle {ang:.1e} rad)"),
-              (pwall / wall >= TARGET_PEER, f"≥ {TARGET_PEER:g}× faster than numpy + DOP853 (rtol 1e-8): "
-               f"{pwall / wall:.1f}× ({pwall:.3f} s)"),
+    checks = [(T_FINAL / exact_wall >= TARGET_REALTIME, f"default simulate of the shipped single link (exact "
+               f"geometry) ≥ {TARGET_REALTIME:g}× real time: {T_FINAL / exact_wall:.0f}× ({exact_wall:.4f} s)"),
+              (T_FINAL / wall >= TARGET_REALTIME, f"the side-by-side case (second-order field, 4 modes) ≥ "
+               f"{TARGET_REALTIME:g}× real time: {T_FINAL / wall:.0f}× ({wall:.4f} s for {T_FINAL:g} s; tip error "
+               f"{tip:.1e} m, angle {ang:.1e} rad)"),
+              (pwall / wall >= TARGET_PEER, f"≥ {TARGET_PEER:g}× faster than the same model in numpy + DOP853 (rtol "
+               f"1e-8): {pwall / wall:.1f}× ({pwall:.3f} s)"),
               (tip <= TIP_TARGET / MARGIN and ang <= ANGLE_TARGET / MARGIN, f"defaults rtol {d.rtol:g}/atol "
                f"{d.atol:g} within the accuracy target ({TIP_TARGET:g} m, {ANGLE_TARGET:g} rad, margin {MARGIN:g})")]
     if six:
