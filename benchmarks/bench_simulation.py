@@ -5,8 +5,9 @@ Case: configs/paper_single_link.yaml with k = 50 N·m/rad, 4 bending modes (the 
 README's earlier tables) and the paper's second-order field (``geometry: second_order``,
 the model the peer writes by hand; section 2b times the default exact geometry too),
 τ(t) = sin(πt) N·m for t ≤ 2 s then 0, from rest, 10 s, output every 0.01 s.
-Compared quantities: the link's tip deflection in its own frame (m) and the motor and link angles (rad), as max |Δ| over the output grid against a tight reference
-(IDAS rtol 1e-12, atol 1e-14, checked against CVODES and against the numpy model).
+Compared quantities: the link's tip deflection in its own frame (m) and the motor and link
+angles (rad), as max |Δ| over the output grid against a tight reference (IDAS rtol 1e-12,
+atol 1e-14, checked against CVODES and against the numpy model).
 
 The peer ("numpy + DOP853") is :class:`NumpySingleLink` below: the flexible joint (Spong)
 and the cantilever's assumed modes with the exact kinetic energy of the foreshortened beam,
