@@ -194,24 +194,21 @@ def output_matrix(robot, q, keep, names) -> np.ndarray:
                 raise ModelError(f"output {name!r} is the rate of a locked coordinate")
             row[n + keep.index(k)] = 1.0
         else:
-            y = _point_output(robot, frames, name)
+            y = _point_output(robot, qs, frames, name)
             J = np.array(ca.Function("J", [qs], [ca.jacobian(y, qs)])(q)).ravel()
             row[:n] = J[keep]
         rows.append(row)
     return np.array(rows).reshape(len(names), 2 * n)
 
 
-def _point_output(robot, frames, name):
+def _point_output(robot, qs, frames, name):
     axes = {"x": 0, "y": 1, "z": 2}
     if name[-2:-1] == "_" and name[-1] in axes:
         base, ax = name[:-2], axes[name[-1]]
         if base == "ee":
             return frames[robot.frame_names[-1]][ax, 3]
         if base.startswith("tip") and base[3:].isdigit() and 1 <= int(base[3:]) <= robot.nu:
-            i = int(base[3:])
-            T0, T1 = frames[f"link{i}"], frames[f"link{i}_distal"]
-            rel = T0[:3, :3].T @ (T1[:3, 3] - T0[:3, 3])
-            return rel[ax] - (robot.spec.links[i - 1].length if ax == 0 else 0.0)
+            return robot.tip_deflection_expr(qs, int(base[3:]))[ax]
     raise ModelError(f"unknown output {name!r}; outputs are coordinates, v_<coordinate>, tip<i>_x|y|z (i = 1.."
                      f"{robot.nu}) and ee_x|y|z")
 

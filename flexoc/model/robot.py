@@ -328,6 +328,14 @@ class Robot:
         """Position (m, base frame) of the deformed tip of the last link."""
         return np.array(self.functions["end_effector"](self.check_vector(q, self.nq, "q"))).ravel()
 
+    def tip_deflection_expr(self, q, link: int):
+        """The deflection of link ``link`` (1-based) at its tip, in its own proximal frame, as a
+        CasADi expression of the symbols ``q``: deformed tip position minus the undeformed one
+        (L, 0, 0), m (3-vector)."""
+        frames = self.functions["frames"](q=q)
+        T0, T1 = frames[f"link{link}"], frames[f"link{link}_distal"]
+        return T0[:3, :3].T @ (T1[:3, 3] - T0[:3, 3]) - ca.DM([self.spec.links[link - 1].length, 0, 0])
+
     def frame(self, q, name: str) -> np.ndarray:
         """4×4 homogeneous transform (base frame) of ``base``, ``link{i}`` (proximal frame
         of link i, x along its undeformed axis) or ``link{i}_distal`` (deformed tip frame)."""

@@ -99,10 +99,7 @@ class Trajectory:
         if key not in self._derived:
             robot = self._need_robot("tip_deflection")
             q = ca.SX.sym("q", robot.nq)
-            frames = robot.functions["frames"](q=q)
-            T0, T1 = frames[f"link{link}"], frames[f"link{link}_distal"]
-            rel = T0[:3, :3].T @ (T1[:3, 3] - T0[:3, 3]) - ca.DM([robot.spec.links[link - 1].length, 0, 0])
-            fn = ca.Function("tip", [q], [rel])
+            fn = ca.Function("tip", [q], [robot.tip_deflection_expr(q, link)])
             self._derived[key] = self._mapped(fn, self.q)[0].reshape(-1, 3)
         return self._derived[key]
 

@@ -81,12 +81,10 @@ def resolve(pb) -> ResolvedLimits:
                 out.points.append((f"spring deflection {i + 1}", "rad", f, float(wind[i]), False))
     tip = per_item(pb.tip_deflection_limit, len(robot.spec.links), "tip_deflection_limit", "m")
     if tip is not None:
-        frames = robot.functions["frames"](q=q)
         for j, link in enumerate(robot.spec.links, start=1):
             if link.rigid or not np.isfinite(tip[j - 1]):
                 continue
-            T0, T1 = frames[f"link{j}"], frames[f"link{j}_distal"]
-            rel = T0[:3, :3].T @ (T1[:3, 3] - T0[:3, 3])
+            rel = robot.tip_deflection_expr(q, j)
             f = ca.Function(f"tip{j}", [q, v], [rel[1] ** 2 + rel[2] ** 2])
             out.points.append((f"tip deflection {j}", "m", f, float(tip[j - 1]), True))
     return out
