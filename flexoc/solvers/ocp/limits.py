@@ -33,9 +33,10 @@ class ResolvedLimits:
     source: dict = field(default_factory=dict)
 
 
-def resolve(pb) -> ResolvedLimits:
-    """The limits of problem ``pb`` (an :class:`~flexoc.solvers.ocp.OCP`)."""
-    robot = pb.robot
+def resolve(pb, robot=None) -> ResolvedLimits:
+    """The limits of problem ``pb`` (an :class:`~flexoc.solvers.ocp.OCP`) on ``robot`` (its
+    robot, or one of its plants: the tip deflection follows each one's own kinematics)."""
+    robot = pb.robot if robot is None else robot
     nu, nq = robot.nu, robot.nq
     out = ResolvedLimits(margin=float(pb.limit_margin))
     urdf = getattr(robot.spec, "urdf", None) if pb.robot_limits else None

@@ -242,9 +242,13 @@ class OCPStats:
     verified: bool = False
     message: str = ""
     limits: list = field(default_factory=list)
-    plants: int = 0
     plant_solutions: list = field(default_factory=list, repr=False)
     """The optimiser's trajectories of the plants of a robust problem (same torques)."""
+
+    @property
+    def plants(self) -> int:
+        """How many plants besides the robot the problem had."""
+        return len(self.plant_solutions)
 
     @property
     def active_limits(self) -> list:

@@ -357,6 +357,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     colloc = collocation(d, pb.scheme)
     tau_c = colloc[0]
     lims = limits_mod.resolve(pb)
+    model_lims = [lims] + [limits_mod.resolve(pb, plant) for plant in pb.plants]
     tscale = _torque_scale(pb, lims.torque)
     x_start = state(robot, pb.initial, np.r_[robot.q0(), np.zeros(nq)], "initial")
 
@@ -367,7 +368,8 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     blocks = []
     J = 0
     for k, plant in enumerate([robot, *pb.plants]):
-        X, XC, running, penalty, constrained = _plant_block(plant, pb, k, colloc, tscale, U, UC, T, x_start, lims,
+        X, XC, running, penalty, constrained = _plant_block(plant, pb, k, colloc, tscale, U, UC, T, x_start,
+                                                            model_lims[k],
                                                             cons, nominal=k == 0)
         blocks.append((X, XC, constrained))
         J = J + running + penalty
@@ -402,8 +404,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
     ok = bool(st.get("success", False))
     status = str(st.get("return_status", ""))
     Topt = float(wopt[-1]) if pb.free_time else pb.horizon
-    stats = OCPStats(ok, status, int(st.get("iter_count", -1)), wall, float(sol["f"]), viol, Topt,
-                     plants=len(pb.plants))
+    stats = OCPStats(ok, status, int(st.get("iter_count", -1)), wall, float(sol["f"]), viol, Topt)
     trajs = _solutions(pb, wopt, len(blocks), tau_c, tscale, Topt, ok, status)
     traj = trajs[0]
     stats.plant_solutions = trajs[1:]
@@ -415,7 +416,7 @@ def solve_ocp(problem: OCP, *, guess: Trajectory | None = None, verify_tol: floa
         traj.message = stats.message
         stats.limits = limits_mod.use(lims, robot, traj)
         return traj, stats
-    verify(traj, stats, verify_tol, lims, [(t, b[2]) for t, b in zip(trajs, blocks)])
+    verify(traj, stats, verify_tol, [(t, b[2], m) for t, b, m in zip(trajs, blocks, model_lims)])
     return traj, stats
 
 

@@ -14,8 +14,9 @@ SAMPLES_PER_INTERVAL = 4
 between the nodes."""
 
 
-def verify(traj, stats, tol, lims, solutions):
-    """Re-simulate ``solutions`` ([(Trajectory, constrained)], the robot's first) and fill in
+def verify(traj, stats, tol, solutions):
+    """Re-simulate ``solutions`` ([(Trajectory, constrained, its ResolvedLimits)], the robot's
+    first) and fill in
     ``stats``: re-simulation errors (the worst over the models), limit use (the robot's,
     with the worst peak over the models that carry the limits), verified and the message.
     ``traj`` (the robot's) is marked failed if the re-simulation drifts by more than ``tol``
@@ -28,7 +29,7 @@ def verify(traj, stats, tol, lims, solutions):
     dense = np.r_[(nodes[:-1, None] + np.diff(nodes)[:, None] * np.arange(m)[None, :] / m).ravel(), T]
     joint_err = tip_err = 0.0
     uses = None
-    for k, (sol, constrained) in enumerate(solutions):
+    for k, (sol, constrained, lims) in enumerate(solutions):
         robot = sol.robot
         re = simulate(robot, T, torque=torque_input(sol), q0=sol.q[0], v0=sol.v[0], t_eval=dense,
                       rtol=1e-10, atol=1e-12)
@@ -36,7 +37,7 @@ def verify(traj, stats, tol, lims, solutions):
         if not re.success:
             stats.message = f"re-simulation of {what} failed: {re.message}"
             traj.success, traj.message = False, stats.message
-            stats.limits = limits_mod.use(lims, traj.robot, traj)
+            stats.limits = limits_mod.use(solutions[0][2], traj.robot, traj)
             return
         at_nodes = re.q[::SAMPLES_PER_INTERVAL]
         joints = sorted(set(robot.motor_indices) | set(robot.link_indices))
