@@ -102,9 +102,8 @@ def time_scaled(traj: Trajectory, T: float) -> Trajectory:
     accelerations and torques ×(T₀/T)² — exact for a rigid body without gravity, a guess
     for anything else."""
     s = float(traj.t[-1]) / T
-    out = Trajectory(traj.t / s, traj.q, traj.v * s, traj.a * s**2, traj.tau * s**2, traj.coordinates,
-                     robot=traj.robot, meta={"guess_from": f"time-scaled to {T:.4g} s"})
-    return out
+    return Trajectory(traj.t / s, traj.q, traj.v * s, traj.a * s**2, traj.tau * s**2, traj.coordinates,
+                      robot=traj.robot, meta={"guess_from": f"time-scaled to {T:.4g} s"})
 
 
 FREE_TIME_EFFORT = 1e-3
