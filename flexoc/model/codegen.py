@@ -39,7 +39,6 @@ so compiled and interpreted runs agree to the last bits.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import hashlib
 import json
@@ -116,20 +115,161 @@ def _note(text: str) -> None:
     sys.stderr.flush()
 
 
-@contextlib.contextmanager
-def _locked(path: Path):
-    """An exclusive lock on ``path`` (POSIX flock; no lock where there is none)."""
+def _lock(path: Path):
+    """An open file holding an exclusive lock on ``path`` (POSIX flock; None where there is
+    no flock: unique names and os.replace still protect)."""
     try:
         import fcntl
-    except ImportError:          # pragma: no cover - Windows: unique names and os.replace still protect
-        yield
-        return
-    with open(path, "a+") as fh:
+    except ImportError:          # pragma: no cover - Windows
+        return None
+    fh = open(path, "a+")
+    try:
         fcntl.flock(fh, fcntl.LOCK_EX)
+    except BaseException:
+        fh.close()
+        raise
+    return fh
+
+
+def _unlock(fh) -> None:
+    if fh is not None:
+        import fcntl
+
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+
+
+class _Job:
+    """One compiler process, queued until a core is free (:func:`_pump`)."""
+
+    def __init__(self, argv: list, size: int, log: Path):
+        self.argv, self.size, self.log, self.proc = argv, size, log, None
+
+    def start(self):
+        with open(self.log, "w") as err:
+            self.proc = subprocess.Popen(self.argv, stdout=subprocess.DEVNULL, stderr=err)
+
+    def wait(self) -> tuple[int, str]:
+        """(exit code, stderr) once it ran; keeps the queue moving while it waits."""
+        while self.proc is None or self.proc.poll() is None:
+            _pump()
+            if self.proc is not None:
+                try:
+                    self.proc.wait(timeout=0.05)
+                except subprocess.TimeoutExpired:
+                    pass
+            else:
+                time.sleep(0.05)
+        _pump()
+        return self.proc.returncode, self.log.read_text(errors="replace")
+
+    def cancel(self):
+        if self in _QUEUE:
+            _QUEUE.remove(self)
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+#: compiler processes waiting for a core, and running (this process's; at most one per core)
+_QUEUE: list[_Job] = []
+_RUNNING: list[_Job] = []
+
+
+def _pump() -> None:
+    """Start queued compilations, the largest source first, while fewer run than there are cores:
+    the largest file is the critical path, and the small ones fill the other cores around it."""
+    _RUNNING[:] = [job for job in _RUNNING if job.proc.poll() is None]
+    while _QUEUE and len(_RUNNING) < (os.cpu_count() or 1):
+        job = max(_QUEUE, key=lambda j: j.size)
+        _QUEUE.remove(job)
+        job.start()
+        _RUNNING.append(job)
+
+
+class Pending:
+    """A library whose compilation :func:`start_library` started; :meth:`result` waits for
+    it. While it is pending its lock is held: another process asking for the same library
+    waits for this one."""
+
+    def __init__(self, lib: Path, what: str, quiet: bool, cc: str, flags, lock, tmp: Path, jobs, objects):
+        self.lib, self._what, self._quiet, self._cc, self._flags = lib, what, quiet, cc, flags
+        self._lock, self._tmp, self._jobs, self._objects = lock, tmp, jobs, objects
+        self._t0 = time.perf_counter()
+
+    def result(self) -> Path:
+        """The library's path once compiled (ModelError if the compiler failed)."""
         try:
-            yield
+            errors = [job.wait() for job in self._jobs]
+            failed = [err for code, err in errors if code != 0]
+            out = self._tmp / "lib.so"
+            if not failed:
+                link = subprocess.run([self._cc, *self._flags, *map(str, self._objects), "-o", str(out), "-lm"],
+                                      capture_output=True, text=True)
+                failed = [link.stderr] if link.returncode != 0 else []
+            if failed:
+                if not self._quiet:
+                    _note(f"flexoc: compiling {self._what} failed\n")
+                raise ModelError(f"compiling {self._what} failed ({self._cc} {' '.join(self._flags)}):\n"
+                                 + "\n".join(failed)[-2000:])
+            os.replace(out, self.lib)          # atomic: readers see no library or a whole one
+            dt = time.perf_counter() - self._t0
+            STATS["compiled"] += 1
+            STATS["compile_time"] += dt
+            if not self._quiet:
+                _note(f"flexoc: compiled {self._what} in {dt:.1f} s\n")
+            return self.lib
         finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+            for job in self._jobs:
+                job.cancel()
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            _unlock(self._lock)
+
+
+def start_library(name: str, key: str, write_source: Callable[[Path], tuple[Path, int]], *,
+                  flags: tuple[str, ...] | None = None, directory: str | os.PathLike | None = None,
+                  quiet: bool = False) -> Path | Pending:
+    """The library's path if it is in the cache, else a :class:`Pending` compilation: its
+    sources written and a compiler queued for each file (running as soon as a core is
+    free, the largest file first), so that the caller can start others before waiting.
+    Arguments as :func:`cached_library`."""
+    directory = Path(directory) if directory else cache_dir()
+    directory.mkdir(parents=True, exist_ok=True)
+    cc = c_compiler()
+    rule = list(flags) if flags is not None else [f"auto -O1 up to {O1_LIMIT} instructions, else -O0", *BASE_FLAGS]
+    digest = hashlib.sha256("\0".join([key, _compiler_identity(cc), *rule]).encode()).hexdigest()[:24]
+    lib = directory / f"{name}_{digest}.so"
+    if lib.exists():
+        return lib
+    lock = _lock(directory / f".{name}_{digest}.lock")
+    tmp, jobs = None, []
+    try:
+        if lib.exists():                  # another process compiled it while we waited
+            _unlock(lock)
+            return lib
+        tmp = Path(tempfile.mkdtemp(prefix=f".{name}_{digest}.", dir=directory))
+        source, size = write_source(tmp)
+        flags = tuple(flags) if flags is not None else optimisation_flags(size)
+        opt = next((f for f in flags if f.startswith("-O")), "")
+        what = f"{name} ({size:,} instructions, {Path(cc).name} {opt})"
+        if not quiet:
+            _note(f"flexoc: compiling {what} — once, cached in {directory} ...\n")
+        sources = source if isinstance(source, list) else [source]
+        objects = [Path(src).with_suffix(".o") for src in sources]
+        compile_flags = [f for f in flags if f != "-shared"]
+        for src, obj in zip(sources, objects):
+            jobs.append(_Job([cc, *compile_flags, "-c", str(src), "-o", str(obj)], Path(src).stat().st_size,
+                             Path(obj).with_suffix(".log")))
+        _QUEUE.extend(jobs)
+        _pump()
+        return Pending(lib, what, quiet, cc, flags, lock, tmp, jobs, objects)
+    except BaseException:
+        for job in jobs:
+            job.cancel()
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        _unlock(lock)
+        raise
 
 
 def cached_library(name: str, key: str, write_source: Callable[[Path], tuple[Path, int]], *,
@@ -139,66 +279,15 @@ def cached_library(name: str, key: str, write_source: Callable[[Path], tuple[Pat
 
     ``key`` must determine the library's content exactly (the hash also covers the
     compiler and the flags); ``write_source(folder)`` writes the C source into ``folder``
-    and returns its path (or a list of paths: compiled in parallel, then linked) and
+    and returns its path (or a list of paths: compiled side by side, then linked) and
     the number of instructions it holds — it is called only on a cache miss. ``flags``
     None: :func:`optimisation_flags` of that size (the hash then covers the rule,
-    :data:`O1_LIMIT` and :data:`BASE_FLAGS`). While the compiler runs, a note on stderr
-    says what is compiled and where it goes (``quiet`` silences it).
+    :data:`O1_LIMIT` and :data:`BASE_FLAGS`). When the compiler starts and when it ends, a
+    note on stderr says what is compiled, where it goes and how long it took (``quiet``
+    silences it).
     """
-    directory = Path(directory) if directory else cache_dir()
-    directory.mkdir(parents=True, exist_ok=True)
-    cc = c_compiler()
-    rule = list(flags) if flags is not None else [f"auto -O1 up to {O1_LIMIT} instructions, else -O0", *BASE_FLAGS]
-    digest = hashlib.sha256("\0".join([key, _compiler_identity(cc), *rule]).encode()).hexdigest()[:24]
-    lib = directory / f"{name}_{digest}.so"
-    if lib.exists():
-        return lib
-    with _locked(directory / f".{name}_{digest}.lock"):
-        if lib.exists():                  # another process compiled it while we waited
-            return lib
-        tmp = Path(tempfile.mkdtemp(prefix=f".{name}_{digest}.", dir=directory))
-        try:
-            source, size = write_source(tmp)
-            flags = tuple(flags) if flags is not None else optimisation_flags(size)
-            opt = next((f for f in flags if f.startswith("-O")), "")
-            what = f"{name} ({size:,} instructions)"
-            if not quiet:
-                _note(f"flexoc: compiling {what} with {Path(cc).name} {opt} — once, cached in {directory} ... ")
-            t0 = time.perf_counter()
-            out = tmp / "lib.so"
-            proc = _compile(cc, flags, source if isinstance(source, list) else [source], out)
-            if proc.returncode != 0:
-                if not quiet:
-                    _note("failed\n")
-                raise ModelError(f"compiling {name} failed ({cc} {' '.join(flags)}):\n{proc.stderr[-2000:]}")
-            os.replace(out, lib)          # atomic: readers see no library or a whole one
-            dt = time.perf_counter() - t0
-            STATS["compiled"] += 1
-            STATS["compile_time"] += dt
-            if not quiet:
-                _note(f"{dt:.1f} s\n")
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-    return lib
-
-
-def _compile(cc: str, flags, sources: list, out: Path) -> subprocess.CompletedProcess:
-    """Compile ``sources`` into the shared library ``out``: one compiler call for one file;
-    for several, one compiler per file at once (the parts of a large graph compile on as
-    many cores as there are files), then a link."""
-    if len(sources) == 1:
-        return subprocess.run([cc, *flags, str(sources[0]), "-o", str(out), "-lm"], capture_output=True, text=True)
-    objects = [Path(s).with_suffix(".o") for s in sources]
-    compile_flags = [f for f in flags if f != "-shared"]
-    running = [subprocess.Popen([cc, *compile_flags, "-c", str(s), "-o", str(o)], stderr=subprocess.PIPE, text=True)
-               for s, o in zip(sources, objects)]
-    errors = [(proc.wait(), proc.stderr.read()) for proc in running]
-    for proc in running:
-        proc.stderr.close()
-    failed = [err for code, err in errors if code != 0]
-    if failed:
-        return subprocess.CompletedProcess(running[0].args, 1, "", "\n".join(failed))
-    return subprocess.run([cc, *flags, *map(str, objects), "-o", str(out), "-lm"], capture_output=True, text=True)
+    found = start_library(name, key, write_source, flags=flags, directory=directory, quiet=quiet)
+    return found.result() if isinstance(found, Pending) else found
 
 
 def _derivative_list(derivatives, with_jacobian: bool) -> tuple[str, ...]:
@@ -242,6 +331,16 @@ def compile_function(fn: ca.Function, directory: str | os.PathLike | None = None
     The first call for a graph compiles it (seconds to a minute, with a note on stderr);
     every later call, in any process, loads the library (milliseconds).
     """
+    return start_function(fn, directory, flags, with_jacobian=with_jacobian, derivatives=derivatives,
+                          quiet=quiet)()
+
+
+def start_function(fn: ca.Function, directory: str | os.PathLike | None = None,
+                   flags: tuple[str, ...] | None = None, *, with_jacobian: bool = False,
+                   derivatives=None, quiet: bool = False) -> Callable[[], ca.Function]:
+    """:func:`compile_function` in two halves: start the compiler (or find the library)
+    now, and return the call that waits for it and gives the compiled Function — so that
+    several graphs compile at once, on as many cores as there are."""
     kinds = _derivative_list(derivatives, with_jacobian)
     name = fn.name()
     key = "\0".join(["function", ca.__version__, name, ",".join(kinds), fn.serialize()])
@@ -258,8 +357,8 @@ def compile_function(fn: ca.Function, directory: str | os.PathLike | None = None
             files.append(folder / f"{name}_{k}.c")
         return files, sum(part.n_instructions() for part in parts)
 
-    lib = cached_library(name, key, write_source, flags=flags, directory=directory, quiet=quiet)
-    return _load(name, lib)
+    found = start_library(name, key, write_source, flags=flags, directory=directory, quiet=quiet)
+    return lambda: _load(name, found.result() if isinstance(found, Pending) else found)
 
 
 def library_of(fn: ca.Function) -> Path | None:
@@ -331,7 +430,11 @@ def compiled_nlpsol(name: str, plugin: str, nlp: Mapping, options: Mapping | Non
         for part in parts:                  # what generate_dependencies writes, without its chdir
             cg.add(part)
         cg.generate(str(folder) + os.sep)
-        return folder / f"{name}.c", sum(part.n_instructions() for part in parts)
+        # MX graphs count their nodes, not the scalar operations their C holds: the lines of
+        # the generated source (one per operation) measure what the compiler gets
+        source = folder / f"{name}.c"
+        with open(source, "rb") as fh:
+            return source, sum(1 for _ in fh)
 
     lib = cached_library(name, key, write_source, flags=flags, directory=directory, quiet=quiet)
     # options that shape the symbolic construction mean nothing to a solver built from code
@@ -343,6 +446,6 @@ def compiled_nlpsol(name: str, plugin: str, nlp: Mapping, options: Mapping | Non
 _CONSTRUCTION_OPTIONS = {"expand", "jit", "compiler", "jit_options", "jit_name", "jit_temp_suffix"}
 
 
-__all__ = ["BASE_FLAGS", "CACHE_ENV", "DERIVATIVES", "O1_LIMIT", "STATS", "c_compiler", "cache_dir", "index_lookup",
-           "index_store", "library_of", "load_library",
-           "cached_library", "compile_function", "compiled_nlpsol", "find_c_compiler", "optimisation_flags"]
+__all__ = ["BASE_FLAGS", "CACHE_ENV", "DERIVATIVES", "O1_LIMIT", "STATS", "Pending", "c_compiler", "cache_dir",
+           "index_lookup", "index_store", "library_of", "load_library", "cached_library", "compile_function",
+           "compiled_nlpsol", "find_c_compiler", "optimisation_flags", "start_function", "start_library"]
