@@ -1,8 +1,10 @@
 """Optimal-control benchmark: the issue's timing targets, then every shipped OCP problem file.
 
-Part 1 (targets, issue 5): the single-link slew with >= 100 intervals in under 3 s in all
-(transcription + IPOPT + IDAS re-simulation, uncompiled), and a warm-started re-solve in
-under 1 s; the same slew with the NLP compiled (CasADi JIT) for reference.
+Part 1 (targets, issues 5 and 13): the single-link slew with >= 100 intervals in under 3 s in
+all (transcription + IPOPT + re-simulation, uncompiled), and a warm-started re-solve in under
+1 s; the same slew with the NLP compiled (``solver_options={"jit": True}``, flexoc's disk
+cache), in two new processes: the first compiles, the second loads the library and re-solves
+(target: a warm re-solve in a new process in under 1 s).
 Part 2: minimum time on problems/ocp_time_optimal.yaml, side by side: the free-time NLP
 (method "nlp") and the bisection (method "bisection"): T*, solves, IPOPT iterations, wall
 time, and the ratio. Part 3: ``flexoc run`` of each problems/ocp_*.yaml (rigid-model or DAE
@@ -12,10 +14,14 @@ Run:  python benchmarks/bench_ocp.py [--quick]
 """
 
 import glob
+import json
+import os
+import subprocess
 import sys
 import tempfile
 import time
 from math import pi
+from pathlib import Path
 
 import flexoc
 from flexoc.runners import run_problem
@@ -39,12 +45,7 @@ def targets():
         rows.append((f"slew, {N} intervals, degree {d}" + (" (file)" if d == 4 else ""), s, wall))
         _, s, wall = timed(pb, guess=traj)
         rows.append((f"slew, {N} × {d}, warm re-solve", s, wall))
-    jit = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
-    pb = flexoc.OCP(robot, intervals=200, degree=3, solver_options=jit, **SLEW)
-    trj, s, wall = timed(pb)
-    rows.append(("slew 200 × 3, jit (compilation incl.)", s, wall))
-    _, s, wall = timed(pb, guess=trj)
-    rows.append(("slew 200 × 3, jit, warm re-solve", s, wall))
+    processes = compiled_in_new_processes()
 
     print(f"{'problem':<40s}{'status':>24s}{'iter':>6s}{'IPOPT s':>9s}{'total s':>9s}"
           f"{'err rad':>10s}{'err m':>10s}{'verified':>10s}")
@@ -55,10 +56,48 @@ def targets():
     warm = min(wall for name, s, wall in rows if "warm" in name and "jit" not in name)
     print(f"\ntarget: single-link slew (>= 100 intervals) under 3 s — {'met' if cold < 3.0 else 'NOT met'} "
           f"(fastest uncompiled {cold:.2f} s total, graph construction and re-simulation included)")
-    jit_warm = rows[-1][2]
     print(f"target: warm-started re-solve under 1 s — uncompiled {'met' if warm < 1.0 else 'NOT met'} "
-          f"({warm:.2f} s total), compiled {'met' if jit_warm < 1.0 else 'NOT met'} ({jit_warm:.2f} s total; "
-          "the compiled solver is kept on the OCP object)")
+          f"({warm:.2f} s total)")
+    if processes:
+        first, second = processes
+        print(f"compiled (jit), 200 × 3: first process {first['first']:.1f} s for its first solve (gcc "
+              f"{first['compile']:.1f} s, {first['compiled']} libraries), IPOPT {first['ipopt']:.2f} s")
+        print(f"target: warm re-solve in a new process under 1 s — {'met' if second['warm'] < 1.0 else 'NOT met'}: "
+              f"second process compiles {second['compiled']} libraries, first solve {second['first']:.2f} s (IPOPT "
+              f"{second['ipopt']:.2f} s), warm re-solve {second['warm']:.2f} s (IPOPT {second['warm_ipopt']:.2f} s)")
+
+
+NEW_PROCESS = r"""
+import json, time
+from math import pi
+import flexoc
+from flexoc.model import codegen
+robot = flexoc.load_robot("configs/paper_single_link.yaml", overrides={"joints.1.stiffness": 50.0})
+pb = flexoc.OCP(robot, intervals=200, degree=3, solver_options={"jit": True}, horizon=2.0,
+                final={"q1_link": pi / 2, "q1_motor": pi / 2}, rest_to_rest=True, effort=1.0)
+t0 = time.perf_counter()
+traj, s = flexoc.solve_ocp(pb)
+t1 = time.perf_counter()
+_, s2 = flexoc.solve_ocp(pb, guess=traj)
+t2 = time.perf_counter()
+print(json.dumps({"first": t1 - t0, "ipopt": s.wall_time, "warm": t2 - t1, "warm_ipopt": s2.wall_time,
+                  "compile": codegen.STATS["compile_time"], "compiled": codegen.STATS["compiled"]}))
+"""
+
+
+def compiled_in_new_processes():
+    """The jit slew in two new processes sharing a fresh cache: [first, second] results."""
+    root = Path(__file__).resolve().parents[1]
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "FLEXOC_CACHE_DIR": tmp, "PYTHONPATH": str(root)}
+        for _ in range(2):
+            run = subprocess.run([sys.executable, "-c", NEW_PROCESS], env=env, cwd=root, capture_output=True, text=True)
+            if run.returncode != 0:
+                print(f"compiled slew in a new process failed: {run.stderr[-500:]}")
+                return None
+            out.append(json.loads(run.stdout.splitlines()[-1]))
+    return out
 
 
 def minimum_time_side_by_side():

@@ -111,9 +111,12 @@ class OCP:
     robust: str = "constraints"
     robust_weight: float = 1.0
     solver_options: dict = field(default_factory=dict)
-    """IPOPT options (``max_iter``, ``tol``, ...) and CasADi's (``jit``, ``compiler``,
-    ``jit_options``, ``expand``). ``{"jit": True, "compiler": "shell"}`` compiles the NLP
-    (about 35 s for the slew) and then runs IPOPT ~5× faster: worth it for repeated solves."""
+    """IPOPT options (``max_iter``, ``tol``, ...) and CasADi's (``expand``, ``jit``).
+    ``{"jit": True}`` compiles the NLP's functions to C once, into flexoc's disk cache
+    (:func:`flexoc.model.codegen.compiled_nlpsol`; ``compiler`` and ``jit_options`` are
+    ignored), and IPOPT then runs several times faster, in this process and every later one
+    that solves the same problem: worth it for repeated solves (the single-link slew, 200 × 3:
+    86 s of gcc once, then 0.54 s of IPOPT per solve against 3.7 s uncompiled)."""
 
     def __post_init__(self):
         if self.scheme not in ("radau", "legendre"):

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..._common import check_interrupt
 from ...errors import ModelError
+from ...model import codegen
 from ...results.trajectory import Trajectory
 from . import limits as limits_mod
 from .collocation import collocation, lagrange_at, state, state_index
@@ -437,12 +438,24 @@ def _trajectory(plant, Xs, U, UC, tau_c, nodes, ok, status):
 
 def _solver(pb, nlp, verbose, tscale):
     """One solver per problem definition, kept on the problem: a re-solve (warm start, new
-    guess) skips the construction — which is what costs with solver_options={"jit": True}."""
+    guess) skips the construction; with solver_options={"jit": True} the problem functions
+    are compiled C from the disk cache (compiled by the first process that solves the
+    problem, loaded by every later one)."""
     key = (verbose, id(pb.robot), tuple(id(p) for p in pb.plants), tscale,
            repr([(f, getattr(pb, f)) for f in pb.__dataclass_fields__ if f not in ("robot", "plants")]))
     cached = pb.__dict__.get("_solver")
     if cached is not None and cached[0] == key:
         return cached[1]
-    solver = ca.nlpsol("ocp", "ipopt", nlp, _ipopt_options(pb, verbose))
+    opts = _ipopt_options(pb, verbose)
+    if opts.pop("jit", False):
+        # compiled once into the disk cache of flexoc.model.codegen (CasADi's own JIT keeps
+        # nothing: every new process would compile again), then loaded by every later solve
+        for k in ("compiler", "jit_options"):
+            opts.pop(k, None)
+        # at -O1 whatever its size: IPOPT on the single-link slew (200 × 3) takes 0.54 s per
+        # solve against 1.10 s at -O0, for 86 s of gcc instead of 27, once
+        solver = codegen.compiled_nlpsol("ocp", "ipopt", nlp, opts, flags=("-O1", *codegen.BASE_FLAGS))
+    else:
+        solver = ca.nlpsol("ocp", "ipopt", nlp, opts)
     pb.__dict__["_solver"] = (key, solver)
     return solver
