@@ -58,8 +58,9 @@ from scipy.optimize import brentq
 import flexoc
 from flexoc.model import codegen
 from flexoc.solvers import integration
-from flexoc.solvers.integrators import IntegrationFailure, Integrator
-from flexoc.solvers.simulate import kernel, simulate
+from flexoc.solvers.integrators import DOP853 as FlexocDOP853
+from flexoc.solvers.integrators import IDAS, IntegrationFailure, Integrator
+from flexoc.solvers.simulate import AUTO_EXPLICIT_MAX_NQ, kernel, simulate
 from flexoc.solvers.simulator_options import SimulatorOptions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -301,8 +302,8 @@ def run_flexoc(robot, repeats=1, **kw):
 class Errors:
     """max |Δ| of the tip deflection (m) and of the motor and link angles (rad) against the reference."""
 
-    def __init__(self, q_ref, tip):
-        self.q_ref, self.tip = q_ref, tip
+    def __init__(self, q_ref, tip, robot=None):
+        self.q_ref, self.tip, self.robot = q_ref, tip, robot
         self.y_ref = tip(q_ref)
 
     def of(self, q):
@@ -321,8 +322,8 @@ HEADER = (f"{'':<46s} {'wall [s]':>9s} {'× real':>8s} {'steps':>7s} {'f-evals':
 # ============================================================================ sections
 def section_reference(robot, peer, grid):
     print("1. Reference: IDAS rtol 1e-12, atol 1e-14 (compiled kernels)")
-    ref, wall = run_flexoc(robot, rtol=REF_TOL[0], atol=REF_TOL[1])
-    errors = Errors(ref.q, tip_of(robot))
+    ref, wall = run_flexoc(robot, integrator="idas", rtol=REF_TOL[0], atol=REF_TOL[1])
+    errors = Errors(ref.q, tip_of(robot), robot)
     cv, _ = run_flexoc(robot, rtol=REF_TOL[0], atol=REF_TOL[1], integrator="cvodes")
     q_peer, nfev, pwall = peer_run(peer, grid, 1e-12, 1e-14)
     rng = np.random.default_rng(1)
@@ -345,18 +346,24 @@ def section_reference(robot, peer, grid):
 def section_default(robot, peer, grid, errors, R):
     print("2. The default call, cache warm (compiled kernels loaded, graphs built by a first call)")
     d = SimulatorOptions()
-    print(f"   defaults: integrator={d.integrator}, rtol={d.rtol:g}, atol={d.atol:g}, compiled={d.compiled}")
+    print(f"   defaults: integrator={d.integrator} (DOP853 up to {AUTO_EXPLICIT_MAX_NQ} coordinates, IDAS if stiff), "
+          f"tolerances per back-end: DOP853 rtol {FlexocDOP853.default_rtol:g}/atol {FlexocDOP853.default_atol:g}, "
+          f"IDAS {IDAS.default_rtol:g}/{IDAS.default_atol:g}; compiled={d.compiled}")
     run_flexoc(robot)
     print("   " + HEADER)
     out = {}
-    for label, kw in (("flexoc simulate() default", {}), ("  same, compiled=False (CasADi VM)", {"compiled": False}),
-                      ("  same, integrator='cvodes'", {"integrator": "cvodes"}),
-                                      ("  the former defaults rtol 1e-8, atol 1e-10", {"rtol": 1e-8, "atol": 1e-10})):
+    for label, kw in (("flexoc simulate() default", {}),
+                      ("  integrator='idas' (its defaults)", {"integrator": "idas"}),
+                      ("  same, compiled=False (CasADi VM)", {"integrator": "idas", "compiled": False}),
+                      ("  integrator='cvodes'", {"integrator": "cvodes"}),
+                      ("  the former default: IDAS rtol 1e-8, atol 1e-9", {"integrator": "idas", "rtol": 1e-8,
+                                                                         "atol": 1e-9})):
         tr, wall = run_flexoc(robot, R, **kw)
         out[label] = (tr, wall)
         s = tr.stats
         print("   " + row(label, wall, s["steps"], s["residual_evals"], errors.of(tr.q),
-                          f"integration {s['wall_time']:.4f} s, outputs {s['output_time'] * 1e3:.1f} ms"))
+                          f"{s['integrator']} {s['rtol']:g}/{s['atol']:g}: integration {s['wall_time']:.4f} s, "
+                          f"outputs {s['output_time'] * 1e3:.1f} ms"))
     (q_peer, nfev, _), pwall = best_of(lambda: peer_run(peer, grid, *PEER_TOL), max(1, R - 1))
     print("   " + row("peer: numpy + scipy DOP853 rtol 1e-8", pwall, "-", nfev, errors.of(q_peer), "atol 1e-10"))
     wall = out["flexoc simulate() default"][1]
@@ -372,7 +379,7 @@ def section_exact(R):
     wall = None
     for label, over in EXACT_CASES:
         robot = flexoc.load_robot(CONFIG, overrides=over or None)
-        ref, _ = run_flexoc(robot, rtol=REF_TOL[0], atol=REF_TOL[1])
+        ref, _ = run_flexoc(robot, integrator="idas", rtol=REF_TOL[0], atol=REF_TOL[1])
         errs = Errors(ref.q, tip_of(robot))
         run_flexoc(robot)
         tr, wall = run_flexoc(robot, R)
@@ -383,7 +390,7 @@ def section_exact(R):
 
 
 def section_study(robot, peer, grid, errors, R, quick):
-    print("3. Tolerance study (IDAS, compiled): error of each setting against the reference")
+    print("3. Tolerance study (IDAS, compiled): error of each setting against the reference; DOP853's in 3b")
     print(f"   {'rtol':>7s} {'atol':>7s} {'steps':>7s} {'wall [s]':>9s} {'tip [m]':>10s} {'% peak':>8s}"
           f" {'angle [rad]':>11s}")
     peak = float(np.max(np.abs(errors.y_ref)))
@@ -392,11 +399,11 @@ def section_study(robot, peer, grid, errors, R, quick):
     for rtol in rtols:
         for ratio in STUDY_ATOL_RATIO:
             atol = rtol * ratio
-            tr, wall = run_flexoc(robot, R, rtol=rtol, atol=atol)
+            tr, wall = run_flexoc(robot, R, integrator="idas", rtol=rtol, atol=atol)
             tip, ang = errors.of(tr.q)
             table.append({"rtol": rtol, "atol": atol, "steps": tr.stats["steps"], "wall": wall, "tip": tip,
                           "angle": ang})
-            mark = "  ← default" if (rtol, atol) == (SimulatorOptions().rtol, SimulatorOptions().atol) else ""
+            mark = "  ← default" if (rtol, atol) == (IDAS.default_rtol, IDAS.default_atol) else ""
             print(f"   {rtol:7.0e} {atol:7.0e} {tr.stats['steps']:7d} {wall:9.4f} {tip:10.2e} {100 * tip / peak:8.5f}"
                   f" {ang:11.2e}{mark}")
     ok = [r for r in table if r["tip"] <= TIP_TARGET / MARGIN and r["angle"] <= ANGLE_TARGET / MARGIN]
@@ -413,6 +420,44 @@ def section_study(robot, peer, grid, errors, R, quick):
               f" {ang:11.2e}  ({nfev} evaluations)")
     print()
     return table
+
+
+DOP853_STUDY = ((1e-6, 1e-7), (1e-6, 1e-8), (1e-7, 1e-8), (1e-7, 1e-9), (1e-8, 1e-9), (1e-8, 1e-10))
+#: output steps (s) the DOP853 defaults must hold at: it ends a step on every output time,
+#: so a coarse grid lets its steps grow (and its error with them)
+STUDY_DT_OUT = (0.01, 0.5)
+
+
+def section_study_dop853(errors, R):
+    """DOP853's defaults: the setting with the fewest steps on the side-by-side case that
+    meets the accuracy target there and on the shipped file (exact geometry, 3 modes) at
+    output steps of 0.01 and 0.5 s."""
+    print("3b. Tolerance study, DOP853: the side-by-side case, and the shipped file at output steps "
+          + " and ".join(f"{dt:g}" for dt in STUDY_DT_OUT) + " s (worst of the two)")
+    shipped = flexoc.load_robot(CONFIG)
+    refs = {}
+    for dt in STUDY_DT_OUT:
+        ref = simulate(shipped, T_FINAL, torque=TORQUE, dt_out=dt, integrator="idas", rtol=REF_TOL[0], atol=REF_TOL[1])
+        refs[dt] = (Errors(ref.q, tip_of(shipped)), ref)
+    print(f"   {'rtol':>7s} {'atol':>7s} {'steps':>7s} {'wall [s]':>9s} {'tip [m]':>10s} {'angle [rad]':>11s}"
+          f" {'shipped tip':>12s} {'angle':>9s}")
+    rows = []
+    for rtol, atol in DOP853_STUDY:
+        tr, wall = run_flexoc(errors.robot, R, integrator="dop853", rtol=rtol, atol=atol)
+        tip, ang = errors.of(tr.q)
+        worst = [0.0, 0.0]
+        for dt, (errs, _) in refs.items():
+            other = simulate(shipped, T_FINAL, torque=TORQUE, dt_out=dt, integrator="dop853", rtol=rtol, atol=atol)
+            worst = np.maximum(worst, errs.of(other.q))
+        ok = max(tip, worst[0]) <= TIP_TARGET / MARGIN and max(ang, worst[1]) <= ANGLE_TARGET / MARGIN
+        rows.append({"rtol": rtol, "atol": atol, "steps": tr.stats["steps"], "ok": ok})
+        mark = "  ← default" if (rtol, atol) == (FlexocDOP853.default_rtol, FlexocDOP853.default_atol) else ""
+        print(f"   {rtol:7.0e} {atol:7.0e} {tr.stats['steps']:7d} {wall:9.4f} {tip:10.2e} {ang:11.2e} {worst[0]:12.2e}"
+              f" {worst[1]:9.2e}  {'meets the target' if ok else ''}{mark}")
+    good = [r for r in rows if r["ok"]]
+    best = min(good, key=lambda r: r["steps"]) if good else None
+    print("   fewest steps within the target everywhere: "
+          + (f"rtol {best['rtol']:g}, atol {best['atol']:g}" if best else "none") + "\n")
 
 
 class _ScaledIDAS(Integrator):
@@ -557,7 +602,7 @@ def section_fixed_costs(robot, peer_factory, errors, R):
           f"pieces (a progress bar) {chunked.stats['steps']} steps, {w20:.4f} s, errors {errors.of(one.q)[0]:.1e} / "
           f"{errors.of(chunked.q)[0]:.1e} m → pieces only with progress=True for runs over "
           f"{integration.PROGRESS_MIN_WALL:g} s, and to date a failure")
-    vmrun, _ = run_flexoc(robot, 1, compiled=False)
+    vmrun, _ = run_flexoc(robot, 1, integrator="idas", compiled=False)
     print(f"   output sampling of {len(one.t)} points: compiled {one.stats['output_time'] * 1e3:.2f} ms, "
           f"CasADi VM {vmrun.stats['output_time'] * 1e3:.2f} ms; peer: t_eval inside solve_ivp\n")
 
@@ -638,6 +683,7 @@ def main(argv=None):
     wall, pwall, _ = section_default(robot, peer, grid, errors, R)
     exact_wall = section_exact(R)
     table = section_study(robot, peer, grid, errors, R, args.quick)
+    section_study_dop853(errors, R)
     section_scaling(robot, errors, R, table)
     section_explicit(robot, peer, grid, errors, R, table, args.quick)
     section_fixed_costs(robot, lambda: peer_model(robot), errors, R)
@@ -646,8 +692,8 @@ def main(argv=None):
     if args.exudyn:
         section_exudyn(robot, errors, table, R)
     print(f"9. Targets ({load()}):")
-    d = SimulatorOptions()
-    tip, ang = errors.of(run_flexoc(robot)[0].q)
+    tr = run_flexoc(robot)[0]
+    tip, ang = errors.of(tr.q)
     checks = [(T_FINAL / exact_wall >= TARGET_REALTIME, f"default simulate of the shipped single link (exact "
                f"geometry) ≥ {TARGET_REALTIME:g}× real time: {T_FINAL / exact_wall:.0f}× ({exact_wall:.4f} s)"),
               (T_FINAL / wall >= TARGET_REALTIME, f"the side-by-side case (second-order field, 4 modes) ≥ "
@@ -655,8 +701,9 @@ def main(argv=None):
                f"{tip:.1e} m, angle {ang:.1e} rad)"),
               (pwall / wall >= TARGET_PEER, f"≥ {TARGET_PEER:g}× faster than the same model in numpy + DOP853 (rtol "
                f"1e-8): {pwall / wall:.1f}× ({pwall:.3f} s)"),
-              (tip <= TIP_TARGET / MARGIN and ang <= ANGLE_TARGET / MARGIN, f"defaults rtol {d.rtol:g}/atol "
-               f"{d.atol:g} within the accuracy target ({TIP_TARGET:g} m, {ANGLE_TARGET:g} rad, margin {MARGIN:g})")]
+              (tip <= TIP_TARGET / MARGIN and ang <= ANGLE_TARGET / MARGIN, f"defaults ({tr.stats['integrator']} rtol "
+               f"{tr.stats['rtol']:g}/atol {tr.stats['atol']:g}) within the accuracy target ({TIP_TARGET:g} m, "
+               f"{ANGLE_TARGET:g} rad, margin {MARGIN:g}): tip {tip:.1e} m, angle {ang:.1e} rad")]
     if six:
         first = six[0]["load"] + six[0]["setup"] + six[0]["build"]
         second = six[1]["load"] + six[1]["setup"] + six[1]["build"]
@@ -830,7 +877,7 @@ def exudyn_study(exu, robot, repeats, y_ref):
         info["model_diff"] = float(np.max(np.abs(full["y"] - y_ref[full["idx"]])))
         lo, _ = run_exudyn(exu, robot, h, amplitude=amp, ea_factor=ea, newton_atol=EXU_NEWTON_ATOL * amp)
         tr = simulate(robot, T_FINAL, torque=[{"expression": f"{amp}*sin(pi*t)", "from": 0, "to": T_OFF}],
-                      dt_out=DT_OUT, rtol=REF_TOL[0], atol=REF_TOL[1] * amp)
+                      dt_out=DT_OUT, integrator="idas", rtol=REF_TOL[0], atol=REF_TOL[1] * amp)
         yl = np.asarray(tr.column("tip1_y"))
         info["linear"] = {"amp": amp, "ea": ea, "h": h, "peak": float(np.max(np.abs(yl))),
                           "diff": float(np.max(np.abs(lo["y"] - yl[lo["idx"]])))}

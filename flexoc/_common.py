@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import tempfile
 import threading
 from contextlib import contextmanager
@@ -176,3 +177,14 @@ def wall_time_expired() -> bool:
     """Whether a :func:`wall_time_limit` in force has expired (a solver that swallowed its
     signal must then stop, not retry)."""
     return any(limit.expired for limit in _LIMITS)
+
+
+_NOTICES: set[str] = set()
+
+
+def notice_once(text: str) -> None:
+    """A one-line notice ``flexoc: text`` on stderr, once per process."""
+    if text not in _NOTICES:
+        _NOTICES.add(text)
+        sys.stderr.write(f"flexoc: {text}\n")
+        sys.stderr.flush()

@@ -7,7 +7,7 @@ description: Single flexible-joint flexible-link robot, joint stiffness study (p
 robot: ../configs/paper_single_link.yaml
 t_final: 10.0
 dt_out: 0.01
-solver: {integrator: idas, rtol: 1.0e-8, atol: 1.0e-10}
+solver: {integrator: auto}   # the default: DOP853 (rtol 1e-7, atol 1e-8) on this non-stiff model, compiled
 torque:
   1: {expression: "sin(pi*t)", from: 0, to: 2}
 cases:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import flexoc
-from flexoc.solvers.simulator_options import SimulatorOptions
+from flexoc.solvers.integrators import IDAS
 
 MAIN = r"""
 #include <stdio.h>
@@ -190,8 +190,9 @@ def test_without_a_compiler_simulate_says_so_once_and_runs_the_same_arithmetic(t
     import flexoc
 
     robot = flexoc.load_robot("configs/paper_single_link.yaml")
-    tr = flexoc.simulate(robot, 1.0, torque=[{"expression": "sin(pi*t)", "from": 0, "to": 2}], compiled=True)
-    rtol = SimulatorOptions().rtol
+    tr = flexoc.simulate(robot, 1.0, torque=[{"expression": "sin(pi*t)", "from": 0, "to": 2}], compiled=True,
+                         integrator="idas")         # "auto" without a compiler runs IDAS
+    rtol = IDAS.default_rtol
     assert np.max(np.abs(np.load(tmp_path / "q.npy") - tr.q)) < 10 * rtol * np.max(np.abs(tr.q))
 
 
@@ -215,7 +216,7 @@ def test_flexoc_run_a_second_time_pays_no_compilation(tmp_path):
 BY_DESCRIPTION = r"""
 import flexoc
 robot = flexoc.load_robot("configs/paper_single_link.yaml", overrides={"joints.1.stiffness": 10.0})
-tr = flexoc.simulate(robot, 0.1)
+tr = flexoc.simulate(robot, 0.1, integrator="idas")
 print(tr.success, "inverse_dynamics" in robot.functions.built())
 """
 
@@ -233,3 +234,35 @@ def test_a_second_process_finds_the_kernels_by_the_robots_description(tmp_path):
     assert runs[0].stdout.split() == ["True", "True"]        # first: the graph built, compiled, filed
     assert runs[1].stdout.split() == ["True", "False"]       # then: found by description, no graph built
     assert "compiling" not in runs[1].stderr
+
+
+OCP_JIT = r"""
+import json, flexoc
+from flexoc.model import codegen
+robot = flexoc.load_robot({"name": "rigid", "joints": [{"gear_ratio": 10, "rotor_inertia": 7e-3}],
+                           "links": [{"rigid": True, "length": 1.8, "mass_per_length": 0.6915}]})
+pb = flexoc.OCP(robot, horizon=1.0, intervals=12, degree=2, final={"q1": 1.0}, rest_to_rest=True, effort=1.0,
+                solver_options={"jit": True})
+traj, stats = flexoc.solve_ocp(pb)
+print(json.dumps({"tau": traj.tau.ravel().tolist(), "ok": bool(stats.verified), "compiled": codegen.STATS["compiled"]}))
+"""
+
+
+@needs_cc
+def test_a_compiled_ocp_is_compiled_once_for_every_later_process(tmp_path):
+    """``solver_options={"jit": True}``: the NLP's functions go into the disk cache, so a new
+    process solving the same problem compiles nothing and finds the same optimum."""
+    import json
+
+    cc, log = counting_compiler(tmp_path)
+    env = environment(tmp_path, cc)
+    runs = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", OCP_JIT], env=env, cwd=ROOT, capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+        runs.append((json.loads(out.stdout.splitlines()[-1]), compilations(log), out.stderr))
+    (first, n1, err1), (second, n2, err2) = runs
+    assert first["ok"] and second["ok"]
+    assert first["compiled"] >= 1 and "compiling ocp" in err1
+    assert second["compiled"] == 0 and n2 == n1 and "compiling" not in err2
+    assert second["tau"] == first["tau"]

@@ -110,7 +110,8 @@ def test_problem_files_build_the_same_options_object():
     problem = load_problem({**base, "solver": {"integrator": "CVODES", "rtol": 1e-6}})
     assert problem.solver == SimulatorOptions(integrator="cvodes", rtol=1e-6)
     assert load_problem(base).solver == SimulatorOptions()          # one list of defaults
-    for solver, message in (({"integrator": "euler"}, "solver.integrator: found 'euler'; expected one of idas, cvodes"),
+    for solver, message in (({"integrator": "euler"},
+                             "solver.integrator: found 'euler'; expected one of auto, idas, cvodes"),
                             ({"rtoll": 1e-6}, "solver.rtoll: unknown key 'rtoll'; did you mean 'rtol'?"),
                             ({"atol": 0}, "solver.atol: found 0.0; expected a positive number")):
         with pytest.raises(flexoc.ConfigError) as err:
@@ -161,13 +162,13 @@ def test_dop853_integrates_the_rigid_link_to_its_tolerance():
 
 @needs_cc
 def test_dop853_agrees_with_idas_on_the_flexible_link_in_fewer_steps():
-    """The paper's link, 4 s: DOP853 at the defaults within 1e-8 m and rad of a tight IDAS
-    reference (its own error is ~4e-10, the reference's ~1e-11), with < 1/3 of the steps
-    IDAS takes at the same tolerances (the problem is not stiff: 63 Hz at most)."""
+    """The paper's link, 4 s: DOP853 at rtol 1e-8/atol 1e-10 within 1e-8 m and rad of a
+    tight IDAS reference (its own error is ~4e-10, the reference's ~1e-11), with < 1/3 of
+    the steps IDAS takes at the same tolerances (the problem is not stiff: 63 Hz at most)."""
     robot = flexoc.load_robot(PAPER)
-    ref = simulate(robot, 4.0, torque=[PULSE], rtol=1e-12, atol=1e-14)
-    bdf = simulate(robot, 4.0, torque=[PULSE])
-    rk = simulate(robot, 4.0, torque=[PULSE], integrator="dop853")
+    ref = simulate(robot, 4.0, torque=[PULSE], integrator="idas", rtol=1e-12, atol=1e-14)
+    bdf = simulate(robot, 4.0, torque=[PULSE], integrator="idas", rtol=1e-8, atol=1e-10)
+    rk = simulate(robot, 4.0, torque=[PULSE], integrator="dop853", rtol=1e-8, atol=1e-10)
     assert rk.success
     assert np.max(np.abs(rk.column("tip1_y") - ref.column("tip1_y"))) < 1e-8
     assert np.max(np.abs(rk.q - ref.q)) < 1e-8
@@ -218,3 +219,79 @@ def test_a_cached_set_up_follows_its_inputs(tmp_path):
     os.utime(table, ns=(table.stat().st_mtime_ns + 10**9,) * 2)
     d = simulate(robot, 1.0, torque=[{"table": str(table), "column": "tau"}], dt_out=0.5)
     assert c.q[-1, 0] == 0.0 and d.q[-1, 0] == pytest.approx(0.5 / J_RIGID, rel=1e-6)
+
+
+# ------------------------------------------------------------------ integrator="auto"
+@needs_cc
+def test_auto_runs_dop853_on_the_paper_link_within_the_accuracy_target():
+    """The default call on the shipped single link, 10 s (the README's case): DOP853 at its
+    own default tolerances (rtol 1e-7, atol 1e-8), with the tip deflection within 7.5e-8 m
+    and the angles within 5e-8 rad of IDAS at rtol 1e-12 — the target of the tolerance study
+    that chose those defaults (measured 2.4e-8 m and 1.3e-8 rad)."""
+    robot = flexoc.load_robot(PAPER)
+    ref = simulate(robot, 10.0, torque=[PULSE], integrator="idas", rtol=1e-12, atol=1e-14)
+    traj = simulate(robot, 10.0, torque=[PULSE])
+    assert traj.stats["integrator"] == "dop853" and traj.stats["integrator_choice"] == "DOP853"
+    assert (traj.stats["rtol"], traj.stats["atol"]) == (1e-7, 1e-8)
+    assert np.max(np.abs(traj.column("tip1_y") - ref.column("tip1_y"))) <= 7.5e-8
+    assert np.max(np.abs(traj.q[:, :2] - ref.q[:, :2])) <= 5e-8
+    idas = simulate(robot, 10.0, torque=[PULSE], integrator="idas")
+    assert (idas.stats["rtol"], idas.stats["atol"]) == (1e-8, 1e-10)        # IDAS's own defaults
+
+
+@needs_cc
+def test_auto_hands_a_stiff_model_to_idas(capsys):
+    """An axial mode (~2 kHz) holds DOP853's step at its stability limit below 2 ms: "auto"
+    gives the run to IDAS, which integrates it from the start exactly as when asked for;
+    DOP853 asked for by name goes on and says IDAS is likely faster."""
+    robot = flexoc.load_robot(PAPER, overrides={"links.1.modes.axial": 1})
+    auto = simulate(robot, 0.5, torque=[PULSE])
+    assert auto.success and auto.stats["integrator"] == "idas"
+    assert auto.stats["integrator_choice"].startswith("IDAS: DOP853 found the model stiff at t = ")
+    idas = simulate(robot, 0.5, torque=[PULSE], integrator="idas")
+    assert np.array_equal(auto.q, idas.q)
+    rk = simulate(robot, 0.5, torque=[PULSE], integrator="dop853")
+    assert rk.success and "looks stiff from t = " in capsys.readouterr().err
+    assert np.max(np.abs(rk.q - idas.q)) < 1e-6
+
+
+def test_auto_keeps_idas_where_dop853_would_not_pay():
+    """No compiled code, a sampled or Python torque (DOP853 compiles the inputs into its
+    library: a new one for every trajectory), or a large robot (measured slower): IDAS."""
+    from flexoc.solvers.simulate import AUTO_EXPLICIT_MAX_NQ, _auto_choice
+
+    robot = flexoc.load_robot(PAPER)
+    auto = SimulatorOptions()
+    assert _auto_choice(robot, auto, [PULSE], None)[1] == ("DOP853" if codegen.find_c_compiler() else
+                                                          "IDAS: no compiled code")
+    assert _auto_choice(robot, SimulatorOptions(compiled=False), [PULSE], None)[1] == "IDAS: no compiled code"
+    sampled = flexoc.Trajectory.at_rest(robot, 3)
+    inline = [{"times": [0.0, 1.0], "values": [0.0, 1.0]}]
+    for torque, feedback in ((lambda t: [0.0], None), (sampled, None), (None, {"reference": sampled}), (inline, None),
+                             ({1: {"piecewise": [{"until": 1.0, "value": lambda t: t}, {"value": 0.0}]}}, None)):
+        cls, why = _auto_choice(robot, auto, torque, feedback)
+        assert cls is INTEGRATORS["idas"] and (why.startswith("IDAS: a sampled") or why.endswith("compiled code"))
+
+    class Large:
+        nq = AUTO_EXPLICIT_MAX_NQ + 1
+    if codegen.find_c_compiler():
+        assert _auto_choice(Large(), auto, [PULSE], None)[1].startswith(f"IDAS: {Large.nq} coordinates")
+
+
+@needs_cc
+def test_dop853_restarts_in_pieces_as_one_call():
+    """A progress bar splits a run into pieces, each restarted on its own relative grid: a
+    40-s forced run in 20 pieces agrees with one call (a step landing within round-off of an
+    output once shrank the step to nothing: "step size fell below round-off" at t = 12.7 s)."""
+    from flexoc.solvers import integration
+
+    robot = flexoc.load_robot(PAPER, overrides={"links.1.modes.bending_y": 4})
+    one = simulate(robot, 40.0, torque={1: "sin(3*t)"}, integrator="dop853")
+    saved = integration.PROGRESS_MIN_WALL
+    integration.PROGRESS_MIN_WALL = 0.0
+    try:
+        pieces = simulate(robot, 40.0, torque={1: "sin(3*t)"}, integrator="dop853", progress=True)
+    finally:
+        integration.PROGRESS_MIN_WALL = saved
+    assert one.success and pieces.success and pieces.stats["runs"] > 10
+    assert np.max(np.abs(pieces.q - one.q)) < 1e-7

@@ -110,13 +110,18 @@ def test_prescribed_motion_reports_the_reaction_torque():
 
 
 def test_a_failed_integration_returns_the_partial_trajectory():
-    """The torque log(1 − t) is singular at t = 1 s: IDAS fails there (max_num_steps 2e4:
-    with the default 1e6 it takes 33 s to give up in the same place)."""
+    """The torque log(1 − t) is singular at t = 1 s: each back-end fails there and says
+    when (IDAS with max_num_steps 2e4: with the default 1e6 it takes 33 s to give up in the
+    same place; DOP853, the default's choice here, stops at the non-finite derivative)."""
     robot = flexoc.load_robot(PAPER)
-    traj = simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, progress=True, max_num_steps=20_000)
-    assert not traj.success and traj.status == -1
-    assert "IDAS failed between t = " in traj.message and "Try:" in traj.message
-    assert 0.5 < traj.t[-1] < 1.0 + 1e-9
+    for integrator in ("auto", "idas"):
+        traj = simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, progress=True, max_num_steps=20_000,
+                        integrator=integrator)
+        assert not traj.success and traj.status == -1
+        name = traj.stats["integrator"].upper()
+        assert name == {"auto": "DOP853", "idas": "IDAS"}[integrator]
+        assert f"{name} failed between t = " in traj.message and "Try:" in traj.message
+        assert 0.5 < traj.t[-1] < 1.0 + 1e-9
     with pytest.raises(flexoc.SolverError, match="failed between"):
         simulate(robot, 2.0, torque=["log(1 - t)"], dt_out=0.01, raise_on_failure=True, max_num_steps=20_000)
 
@@ -146,7 +151,7 @@ def test_trajectory_files_round_trip(tmp_path):
 
 def test_bad_arguments_are_reported():
     robot = flexoc.load_robot(PAPER)
-    with pytest.raises(flexoc.ModelError, match="`integrator` must be one of idas, cvodes"):
+    with pytest.raises(flexoc.ModelError, match="`integrator` must be one of auto, idas, cvodes"):
         simulate(robot, 1.0, integrator="euler")
     with pytest.raises(flexoc.ModelError, match="not a multiple of `dt_out`"):
         simulate(robot, 1.005, dt_out=0.01)
@@ -167,8 +172,9 @@ def test_compiled_dae_gives_the_same_trajectory():
 def test_replaying_the_three_link_circle_starts_from_the_trajectory():
     """Issue 12: the flexible-joint inverse solution of problems/paper_three_link_circle.yaml
     replayed with no q0/v0 starts from its own first state, says so, and keeps the end
-    effector on the circle to 1e-5 m over 20 s (measured 1.7e-6 m at the default
-    tolerances, 3e-8 m at rtol 1e-10); from the robot file's q0 it would miss by 23.6 m."""
+    effector on the circle to 1e-5 m over 20 s (measured 1.4e-6 m at rtol 1e-9/atol 1e-11,
+    1.6e-8 m at 1e-10/1e-12; the default's IDAS, 1e-8/1e-10, drifts 1.9e-5 m in this open-loop
+    replay, DOP853 at its defaults 7e-8 m); from the robot file's q0 it would miss by 23.6 m."""
     from flexoc.config.problem import load_problem
     from flexoc.solvers.inverse import inverse_dynamics, path_error
     from flexoc.solvers.simulate import state_at
@@ -179,7 +185,7 @@ def test_replaying_the_three_link_circle_starts_from_the_trajectory():
     solution = inverse_dynamics(arm, problem.task, extra=problem.extra, joints="flexible", t_final=problem.t_final,
                                 dt_out=problem.dt_out, rtol=s["rtol"], atol=s["atol"],
                                 stabilization=s["stabilization"], q_guess=problem.q_guess)
-    replay = simulate(arm, problem.t_final, torque=solution, dt_out=problem.dt_out)
+    replay = simulate(arm, problem.t_final, torque=solution, dt_out=problem.dt_out, rtol=1e-9, atol=1e-11)
     assert replay.success and path_error(replay, problem.task)["max"] < 1e-5
     assert "q0 and v0 from the torque trajectory at t = 0 s" in replay.message
     assert replay.meta["initial_state"].startswith("q0 and v0 from the torque trajectory")

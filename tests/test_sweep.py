@@ -234,7 +234,7 @@ def test_resuming_a_table_of_another_sweep_is_refused(tmp_path):
 
 # ------------------------------------------------------------------ failures
 def test_failed_and_invalid_cases_are_recorded_and_the_sweep_goes_on(tmp_path):
-    # the second torque jumps to 1e15 N·m after 0.5 s: IDAS fails there; the others are fine
+    # the second torque jumps to 1e15 N·m after 0.5 s: the integrator fails there; the others are fine
     # (a torque that is not finite, such as sqrt(0.5 - t), is refused when the sweep is read)
     sweep = {"method": "list", "cases": [{"torque.1.expression": "sin(pi*t)"},
                                          {"torque.1.expression": "1e15 if t > 0.5 else 0"},
@@ -242,7 +242,7 @@ def test_failed_and_invalid_cases_are_recorded_and_the_sweep_goes_on(tmp_path):
              "metrics": ["peak_joint_deflection"]}
     table = flexoc.sweep(problem_file(tmp_path, sweep), workers=1, progress=False)
     assert list(table["status"]) == ["ok", "failed", "ok"]
-    assert "IDAS failed between t = 0.5 s" in table["message"][1]
+    assert "failed between t = 0.5 s" in table["message"][1]
     assert math.isnan(table["peak_joint1_deflection"][1])
     assert table["peak_joint1_deflection"][2] > 0
 

@@ -30,7 +30,7 @@ from flexoc.config.problem_base import (
 from flexoc.config.robot import RobotSpec
 from flexoc.config.sweep import SweepIn
 from flexoc.errors import ConfigError, ModelError
-from flexoc.solvers.integrators import INTEGRATORS
+from flexoc.solvers.integrators import AUTO, INTEGRATORS
 from flexoc.solvers.simulator_options import SimulatorOptions, check_option, expected_option
 
 
@@ -44,7 +44,7 @@ def _solver_model():
     fields = {}
     for f in dataclasses.fields(SimulatorOptions):
         kind = str if f.name == "integrator" else hints[f.name]      # classes come from Python only
-        extra = {"enum": list(INTEGRATORS)} if f.name == "integrator" else None   # the registry as it is now
+        extra = {"enum": [AUTO, *INTEGRATORS]} if f.name == "integrator" else None   # the registry as it is now
         fields[f.name] = (kind, Field(f.default, description=docs.get(f.name), json_schema_extra=extra))
 
     def check(cls, value, info):

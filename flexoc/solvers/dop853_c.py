@@ -24,7 +24,7 @@ from ..errors import ModelError
 from ..model import codegen
 
 #: bumped whenever the loop's C source changes (part of the cache key)
-LOOP_VERSION = "1"
+LOOP_VERSION = "9"
 
 _LOOP = r"""
 /* ---------------- flexoc: DOP853 loop around flexoc_ode(t, x, p) -> dx/dt ---------------- */
@@ -54,13 +54,29 @@ static double flexoc_rms(int n, const double* v, const double* scale) {
   return sqrt(s / n);
 }
 
+/* the stage state x + h sum_j<s A[s][j] K_j into y */
+static void flexoc_stage(int nx, int s, double h, const double* x, const double* K, double* y) {
+  for (int i = 0; i < nx; ++i) {
+    double acc = 0.0;
+    for (int j = 0; j < s; ++j) acc += A[s][j] * K[j * nx + i];
+    y[i] = x[i] + h * acc;
+  }
+}
+
 /* returns 0: reached the last output time; 1: more than max_steps steps; 2: non-finite
-   state or derivative; 3: step size below round-off; 4: memory; 5: the right-hand side failed.
-   out: (ng - 1) x nx, row k the state at grid[k + 1]; counts: steps, evaluations, rejections;
-   t_reached: the last time reached. */
+   state or derivative; 3: step size below round-off; 4: memory; 5: the right-hand side failed;
+   6: stiff (only when stop_if_stiff): 15 accepted steps in a row held at the stability limit
+   (h|lambda| > 6.1, Hairer's test) and shorter than stiff_step, where an implicit method's steps pay.
+   A step that would pass an output time ends on it (a dense output between the steps was
+   tried and dropped: its interpolant is not under the error test, and on the paper's link
+   it was seen 600x off between a step's ends, where the oscillation of the highest mode
+   spans a phase of ~2 rad per step).
+   out: (ng - 1) x nx, row k the state at grid[k + 1]; counts: steps, evaluations, rejections,
+   stiff steps; t_reached: the last time reached; t_stiff: when the problem first looked stiff, else -1. */
 CASADI_SYMBOL_EXPORT int flexoc_dop853(int nx, const double* x0, const double* p, int ng, const double* grid,
-                                       double rtol, double atol, double hmax, long max_steps,
-                                       double* out, long* counts, double* t_reached) {
+                                       double rtol, double atol, double hmax, long max_steps, int stop_if_stiff,
+                                       double stiff_step,
+                                       double* out, long* counts, double* t_reached, double* t_stiff) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   flexoc_ode_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
   flexoc_ws ws;
@@ -73,16 +89,17 @@ CASADI_SYMBOL_EXPORT int flexoc_dop853(int nx, const double* x0, const double* p
   double* x = (double*) malloc(sizeof(double) * 5 * nx);
   if (!ws.arg || !ws.res || !ws.iw || !ws.w || !K || !x) return 4;
   double *xn = x + nx, *y = x + 2 * nx, *scale = x + 3 * nx, *e = x + 4 * nx;
-  int status = 0, rejected_last = 0;
-  long steps = 0, rejected = 0;
-  double t = grid[0], h;
+  int status = 0, rejected_last = 0, g = 1, stiff_run = 0, calm_run = 0;
+  long steps = 0, rejected = 0, stiff_steps = 0;
+  double t = grid[0], t_end = grid[ng - 1], h;
+  *t_stiff = -1.0;
   memcpy(x, x0, sizeof(double) * nx);
   if (flexoc_rhs(&ws, t, x, K)) { status = 5; goto done; }
   { /* scipy's starting step */
     for (int i = 0; i < nx; ++i) scale[i] = atol + fabs(x[i]) * rtol;
     double d0 = flexoc_rms(nx, x, scale), d1 = flexoc_rms(nx, K, scale);
     double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
-    if (h0 > grid[ng - 1] - t) h0 = grid[ng - 1] - t;
+    if (h0 > t_end - t) h0 = t_end - t;
     for (int i = 0; i < nx; ++i) y[i] = x[i] + h0 * K[i];
     if (flexoc_rhs(&ws, t + h0, y, K + 12 * nx)) { status = 5; goto done; }
     for (int i = 0; i < nx; ++i) e[i] = K[12 * nx + i] - K[i];
@@ -91,62 +108,75 @@ CASADI_SYMBOL_EXPORT int flexoc_dop853(int nx, const double* x0, const double* p
     h = 100 * h0 < h1 ? 100 * h0 : h1;
     if (hmax > 0 && h > hmax) h = hmax;
   }
-  for (int g = 1; g < ng; ++g) {
-    double target = grid[g];
-    while (t < target) {
-      double hh = h;
-      int clipped = 0;
-      if (t + hh >= target - 1e-12 * fabs(target)) { hh = target - t; clipped = 1; }
-      for (int s = 1; s < 12; ++s) {
-        for (int i = 0; i < nx; ++i) {
-          double acc = 0.0;
-          for (int j = 0; j < s; ++j) acc += A[s][j] * K[j * nx + i];
-          y[i] = x[i] + hh * acc;
-        }
-        if (flexoc_rhs(&ws, t + C[s] * hh, y, K + s * nx)) { status = 5; goto done; }
-      }
-      for (int i = 0; i < nx; ++i) {
-        double acc = 0.0;
-        for (int j = 0; j < 12; ++j) acc += B[j] * K[j * nx + i];
-        xn[i] = x[i] + hh * acc;
-      }
-      if (flexoc_rhs(&ws, t + hh, xn, K + 12 * nx)) { status = 5; goto done; }
-      double n5 = 0.0, n3 = 0.0;
-      int finite = 1;
-      for (int i = 0; i < nx; ++i) {
-        double a = fabs(x[i]), b = fabs(xn[i]);
-        double sc = atol + (a > b ? a : b) * rtol, e5 = 0.0, e3 = 0.0;
-        for (int j = 0; j < 13; ++j) { e5 += E5[j] * K[j * nx + i]; e3 += E3[j] * K[j * nx + i]; }
-        n5 += (e5 / sc) * (e5 / sc);
-        n3 += (e3 / sc) * (e3 / sc);
-        if (!isfinite(xn[i]) || !isfinite(K[12 * nx + i])) finite = 0;
-      }
-      if (!finite) { status = 2; goto done; }
-      double err = n5 == 0.0 ? 0.0 : hh * n5 / sqrt((n5 + 0.01 * n3) * nx);
-      double factor = err == 0.0 ? 10.0 : 0.9 * pow(err, -1.0 / 8.0);
-      if (factor > 10.0) factor = 10.0;
-      if (factor < 0.2) factor = 0.2;
-      if (err <= 1.0) {
-        t = clipped ? target : t + hh;
-        memcpy(x, xn, sizeof(double) * nx);
-        memcpy(K, K + 12 * nx, sizeof(double) * nx);
-        if (rejected_last && factor > 1.0) factor = 1.0;
-        if (!clipped) h = hh * factor;
-        else if (hh * factor < h) h = hh * factor;   /* a shortened step keeps the chosen size */
-        rejected_last = 0;
-        if (++steps > max_steps) { status = 1; goto done; }
-      } else {
-        h = hh * factor;
-        rejected++;
-        rejected_last = 1;
-      }
-      if (hmax > 0 && h > hmax) h = hmax;
-      if (h < 1e-14 * (fabs(t) > 1.0 ? fabs(t) : 1.0)) { status = 3; goto done; }
+  while (g < ng) {
+    double hh = h;
+    int clipped = 0;
+    /* end on the output the step would pass, or reach within a millionth of its length
+       (no sliver of a step left before it) */
+    if (t + hh >= grid[g] - 1e-6 * hh - 1e-12 * fabs(grid[g])) { hh = grid[g] - t; clipped = 1; }
+    for (int s = 1; s < 12; ++s) {
+      flexoc_stage(nx, s, hh, x, K, y);
+      if (flexoc_rhs(&ws, t + C[s] * hh, y, K + s * nx)) { status = 5; goto done; }
     }
-    memcpy(out + (g - 1) * nx, x, sizeof(double) * nx);
+    for (int i = 0; i < nx; ++i) {
+      double acc = 0.0;
+      for (int j = 0; j < 12; ++j) acc += B[j] * K[j * nx + i];
+      xn[i] = x[i] + hh * acc;
+    }
+    if (flexoc_rhs(&ws, t + hh, xn, K + 12 * nx)) { status = 5; goto done; }
+    double n5 = 0.0, n3 = 0.0;
+    int finite = 1;
+    for (int i = 0; i < nx; ++i) {
+      double a = fabs(x[i]), b = fabs(xn[i]);
+      double sc = atol + (a > b ? a : b) * rtol, e5 = 0.0, e3 = 0.0;
+      for (int j = 0; j < 13; ++j) { e5 += E5[j] * K[j * nx + i]; e3 += E3[j] * K[j * nx + i]; }
+      n5 += (e5 / sc) * (e5 / sc);
+      n3 += (e3 / sc) * (e3 / sc);
+      if (!isfinite(xn[i]) || !isfinite(K[12 * nx + i])) finite = 0;
+    }
+    if (!finite) { status = 2; goto done; }
+    double err = n5 == 0.0 ? 0.0 : hh * n5 / sqrt((n5 + 0.01 * n3) * nx);
+    double factor = err == 0.0 ? 10.0 : 0.9 * pow(err, -1.0 / 8.0);
+    if (factor > 10.0) factor = 10.0;
+    if (factor < 0.2) factor = 0.2;
+    if (err <= 1.0) {
+      /* stiffness: h|lambda| from the last stage (at t + h, C[11] = 1) and the new state */
+      double num = 0.0, den = 0.0;
+      for (int i = 0; i < nx; ++i) {
+        double dk = K[12 * nx + i] - K[11 * nx + i], dy = xn[i] - y[i];
+        num += dk * dk;
+        den += dy * dy;
+      }
+      if (den > 0.0 && hh < stiff_step && hh * sqrt(num / den) > 6.1) {
+        calm_run = 0;
+        stiff_steps++;
+        if (++stiff_run == 15 && *t_stiff < 0) {
+          *t_stiff = t + hh;
+          if (stop_if_stiff) { t += hh; memcpy(x, xn, sizeof(double) * nx); status = 6; goto done; }
+        }
+      } else if (++calm_run == 6) {
+        stiff_run = 0;
+      }
+      double t_new = clipped ? grid[g] : t + hh;
+      if (clipped) { memcpy(out + (g - 1) * nx, xn, sizeof(double) * nx); ++g; }
+      t = t_new;
+      memcpy(x, xn, sizeof(double) * nx);
+      memcpy(K, K + 12 * nx, sizeof(double) * nx);
+      if (rejected_last && factor > 1.0) factor = 1.0;
+      if (!clipped) h = hh * factor;
+      else if (hh * factor < h) h = hh * factor;   /* a step shortened to an output keeps the chosen size */
+      rejected_last = 0;
+      if (++steps > max_steps) { status = 1; goto done; }
+    } else {
+      h = hh * factor;
+      rejected++;
+      rejected_last = 1;
+    }
+    if (hmax > 0 && h > hmax) h = hmax;
+    if (h < 1e-14 * (fabs(t) > 1.0 ? fabs(t) : 1.0)) { status = 3; goto done; }
   }
 done:
-  counts[0] = steps; counts[1] = ws.evals; counts[2] = rejected;
+  counts[0] = steps; counts[1] = ws.evals; counts[2] = rejected; counts[3] = stiff_steps;
   *t_reached = t;
   free(ws.arg); free(ws.res); free(ws.iw); free(ws.w); free(K); free(x);
   return status;
@@ -154,7 +184,8 @@ done:
 """
 
 MESSAGES = {1: "more steps than max_num_steps", 2: "the state or its derivative is not finite",
-            3: "the step size fell below round-off", 4: "out of memory", 5: "the right-hand side failed"}
+            3: "the step size fell below round-off", 4: "out of memory", 5: "the right-hand side failed",
+            6: "the problem is stiff (15 steps in a row held at the explicit method's stability limit)"}
 
 _LIBS: dict[Path, ctypes.CDLL] = {}
 
@@ -170,10 +201,13 @@ def loop_source() -> str:
                     "E5": _numbers(D.E5[:13]), "E3": _numbers(D.E3[:13])}
 
 
-def dop853_library(ode: ca.Function, *, quiet: bool = False):
-    """The ctypes function ``flexoc_dop853`` of a library holding ``ode`` (a Function named
-    ``flexoc_ode``, (t, x, p) -> dx/dt, with C code for every call in it) and the loop,
-    from the disk cache (compiled on first use)."""
+def ode_function(system) -> ca.Function:
+    """The right-hand side ``flexoc_ode(t, x, p) -> dx/dt`` of a DynamicSystem's explicit form."""
+    return ca.Function("flexoc_ode", [system.t, system.x, system.p], [system.explicit])
+
+
+def _library(ode: ca.Function, quiet: bool = False) -> Path:
+    """Path of the library holding ``ode`` and the loop, from the disk cache (compiled on first use)."""
     source = loop_source()
     key = "\0".join(["dop853", LOOP_VERSION, ca.__version__, source, ode.serialize()])
 
@@ -194,16 +228,29 @@ def dop853_library(ode: ca.Function, *, quiet: bool = False):
             size = ode.n_instructions()
         return path, size
 
-    lib = codegen.cached_library("flexoc_dop853", key, write_source, quiet=quiet)
+    return codegen.cached_library("flexoc_dop853", key, write_source, quiet=quiet)
+
+
+def dop853_library(ode: ca.Function, *, quiet: bool = False):
+    """The ctypes function ``flexoc_dop853`` of a library holding ``ode`` (a Function named
+    ``flexoc_ode``, (t, x, p) -> dx/dt, with C code for every call in it) and the loop,
+    from the disk cache (compiled on first use)."""
+    lib = _library(ode, quiet)
     if lib not in _LIBS:
         handle = ctypes.CDLL(str(lib))
         fn = handle.flexoc_dop853
         dbl, lng = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long)
         fn.argtypes = [ctypes.c_int, dbl, dbl, ctypes.c_int, dbl, ctypes.c_double, ctypes.c_double,
-                       ctypes.c_double, ctypes.c_long, dbl, lng, dbl]
+                       ctypes.c_double, ctypes.c_long, ctypes.c_int, ctypes.c_double, dbl, lng, dbl, dbl]
         fn.restype = ctypes.c_int
         _LIBS[lib] = handle
     return _LIBS[lib].flexoc_dop853
+
+
+def compiled_ode(system) -> ca.Function:
+    """The system's right-hand side as the casadi.Function of the DOP853 library that
+    integrates it (for the output sampling; compiled on first use)."""
+    return codegen.load_library("flexoc_ode", _library(ode_function(system)))
 
 
 def as_pointer(a: np.ndarray, kind=ctypes.c_double):

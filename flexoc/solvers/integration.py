@@ -31,7 +31,7 @@ import numpy as np
 
 from .._common import wall_time_expired, wall_time_limited
 from ..errors import ModelError
-from .integrators import STAT_KEYS, DynamicSystem, IntegrationFailure, integrator_class
+from .integrators import STAT_KEYS, DynamicSystem, IntegrationFailure, StiffProblem, integrator_class
 
 #: with ``progress``, the rest of a run that is projected to take longer than this (s of
 #: wall time) is split into PROGRESS_CHUNKS restarts that move the bar; shorter runs go in one call
@@ -191,6 +191,8 @@ def integrate(system: DynamicSystem, integrator, x0, grid, p, *, rtol: float, at
             try:
                 t_run = time.perf_counter()
                 X = runner.run(b0, b1, xs[-1])
+            except StiffProblem:
+                raise                           # not a failure to date: the caller changes back-end
             except IntegrationFailure as exc:
                 if b1 - b0 > 1 and not failure and not wall_time_expired():    # repeat in pieces: date it,
                     # keep what was reached (not when the case's wall time is up: that is the failure)
@@ -210,7 +212,7 @@ def integrate(system: DynamicSystem, integrator, x0, grid, p, *, rtol: float, at
                     plan = _pieces(b1, last, PROGRESS_CHUNKS)
         else:
             failure = None                      # a failure the pieces got through is none
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, StiffProblem):
         bar.close()
         raise
     bar.close()

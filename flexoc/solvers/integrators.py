@@ -41,6 +41,15 @@ class IntegrationFailure(RuntimeError):
     """A back-end could not integrate over its grid; the message says why, briefly."""
 
 
+class StiffProblem(IntegrationFailure):
+    """An explicit back-end asked to stop on stiffness found its step held at its stability
+    limit (``integrator="auto"`` then integrates the run with IDAS); ``t`` is when (s)."""
+
+    def __init__(self, message: str, t: float):
+        super().__init__(message)
+        self.t = t
+
+
 @dataclass(frozen=True)
 class DynamicSystem:
     """The equations a back-end integrates, as CasADi expressions (SX or MX).
@@ -105,7 +114,10 @@ class Integrator:
     5. Keep no state between runs beyond what ``__init__`` built: runs may come in any
        order (restarts, repeated simulations).
 
-    6. Optionally set ``own_code = True`` when the back-end generates and compiles C for the
+    6. Set ``default_rtol``/``default_atol``, the tolerances used when the user gives none
+       (measured: the loosest that meet the accuracy target of the tolerance study in
+       ``benchmarks/bench_simulation.py``).
+    7. Optionally set ``own_code = True`` when the back-end generates and compiles C for the
        whole system itself (as :class:`DOP853` does): it then receives expressions whose
        robot kernels are CasADi's own functions, which code generation can inline, rather
        than libraries already compiled.
@@ -118,6 +130,10 @@ class Integrator:
     form: str = "dae"
     description: str = ""
     own_code: bool = False
+    #: the tolerances used when none are given (``rtol``, ``atol``): per back-end, because
+    #: one tolerance gives different errors with different methods; see :data:`DEFAULT_TOLERANCES`
+    default_rtol: float = 1e-8
+    default_atol: float = 1e-10
 
     def __init__(self, system: DynamicSystem, grid: np.ndarray, *, rtol: float, atol: float,
                  max_step: float | None = None, max_num_steps: int = 1_000_000):
@@ -229,18 +245,28 @@ class DOP853(Integrator):
     form = "ode"
     own_code = True
     description = "Dormand-Prince 8(5,3), explicit adaptive Runge-Kutta, compiled loop (non-stiff models)"
+    default_rtol = 1e-7
+    default_atol = 1e-8
+    #: stop with :class:`StiffProblem` once the problem looks stiff (``integrator="auto"``);
+    #: else go on, with a one-line notice that IDAS is likely faster
+    stop_if_stiff = False
+    #: the problem looks stiff when 15 steps in a row are held at the stability limit
+    #: (Hairer's test, h|λ| > 6.1) below this length (s): eigenvalues above ~6/STIFF_STEP
+    #: (~3000 s⁻¹, 500 Hz). The paper's link (≤ 64 Hz) runs at its stability limit too, at
+    #: 15-50 ms steps, and DOP853 is still 2-3× faster than IDAS there; at steps this short
+    #: its 13 evaluations per step cost more than IDAS's implicit steps (~1 ms each, sized by
+    #: accuracy, on these models).
+    stiff_step = 2e-3
 
     def __init__(self, system, grid, **kw):
         from ..model.codegen import find_c_compiler
-        from .dop853_c import dop853_library
+        from .dop853_c import dop853_library, ode_function
 
         super().__init__(system, grid, **kw)
         if find_c_compiler() is None:
             raise ModelError("integrator 'dop853' runs compiled code and no C compiler was found (set $CC or "
                              "install gcc); use integrator='idas'")
-        s = system
-        ode = ca.Function("flexoc_ode", [s.t, s.x, s.p], [s.explicit])
-        self._fn = dop853_library(ode)
+        self._fn = dop853_library(ode_function(system))
 
     def _run(self, x0, z0, p):
         from .dop853_c import MESSAGES, as_pointer
@@ -248,18 +274,42 @@ class DOP853(Integrator):
         nx, K = self.system.nx, len(self.grid)
         x0, p, grid = (np.ascontiguousarray(a, dtype=float) for a in (x0, p, self.grid))
         out = np.zeros((K - 1, nx))
-        counts = np.zeros(3, dtype=np.dtype(ctypes.c_long))
-        reached = np.zeros(1)
+        counts = np.zeros(4, dtype=np.dtype(ctypes.c_long))
+        reached, stiff_at = np.zeros(1), np.zeros(1)
         rc = self._fn(nx, as_pointer(x0), as_pointer(p), K, as_pointer(grid), self.rtol, self.atol,
-                      float(self.max_step or 0.0), self.max_num_steps, as_pointer(out),
-                      as_pointer(counts, ctypes.c_long), as_pointer(reached))
+                      float(self.max_step or 0.0), self.max_num_steps, int(self.stop_if_stiff), self.stiff_step,
+                      as_pointer(out),
+                      as_pointer(counts, ctypes.c_long), as_pointer(reached), as_pointer(stiff_at))
+        if rc == 6:
+            at = float(p[-1] + stiff_at[0])
+            raise StiffProblem(f"DOP853: {MESSAGES[6]} at t = {at:.6g} s", at)
         if rc:
             raise IntegrationFailure(f"DOP853: {MESSAGES.get(rc, f'status {rc}')}")
+        if stiff_at[0] >= 0:
+            from .._common import notice_once
+
+            notice_once(f"DOP853: the problem looks stiff from t = {p[-1] + stiff_at[0]:.6g} s (its step is held "
+                        "at the explicit method's stability limit); integrator='idas' is likely faster")
         return out.T, {"steps": counts[0], "residual_evals": counts[1], "error_test_failures": counts[2]}
 
 
 #: name -> back-end class; the one list of valid ``integrator`` names
 INTEGRATORS: dict[str, type[Integrator]] = {"idas": IDAS, "cvodes": CVODES, "dop853": DOP853}
+
+#: the ``integrator`` name that lets :func:`flexoc.simulate` choose (see ``SimulatorOptions.integrator``)
+AUTO = "auto"
+
+
+class AutoDOP853(DOP853):
+    """DOP853 as ``integrator="auto"`` runs it: it stops on stiffness, so that the run can
+    be handed to IDAS."""
+
+    stop_if_stiff = True
+
+
+def default_tolerances(cls: type[Integrator]) -> tuple[float, float]:
+    """(rtol, atol) a back-end uses when none are given."""
+    return cls.default_rtol, cls.default_atol
 
 
 def integrator_class(spec) -> type[Integrator]:
@@ -273,5 +323,6 @@ def integrator_class(spec) -> type[Integrator]:
                      f"got {spec!r}")
 
 
-__all__ = ["ALGEBRAIC_ATOL", "CVODES", "DOP853", "IDAS", "INTEGRATORS", "STAT_KEYS", "DynamicSystem", "Integrator",
-           "IntegrationFailure", "integrator_class"]
+__all__ = ["ALGEBRAIC_ATOL", "AUTO", "CVODES", "DOP853", "IDAS", "INTEGRATORS", "STAT_KEYS", "AutoDOP853",
+           "DynamicSystem", "Integrator", "IntegrationFailure", "StiffProblem", "default_tolerances",
+           "integrator_class"]

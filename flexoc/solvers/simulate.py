@@ -30,7 +30,6 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
 import weakref
 from collections import OrderedDict
@@ -40,13 +39,14 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from .._common import notice_once
 from ..errors import ModelError, SolverError
 from ..model import codegen
 from ..model.linalg import cholesky_solve
 from ..results.trajectory import STATUS, Trajectory
 from .inputs import keep_alive, time_function
 from .integration import integrate, time_grid
-from .integrators import INTEGRATORS, DynamicSystem, integrator_class
+from .integrators import AUTO, IDAS, INTEGRATORS, AutoDOP853, DynamicSystem, StiffProblem, integrator_class
 from .simulator_options import SimulatorOptions
 
 # --------------------------------------------------------------------------- inputs
@@ -164,19 +164,12 @@ def _feedback_function(robot, feedback):
 
 #: robot -> {(kernel, free coordinates, derivatives, compiled): casadi.Function}
 _KERNELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_NOTICES: set[str] = set()
 
 #: kernels whose inverse dynamics has more instructions than this carry a reverse-mode
 #: derivative instead of the full Jacobian (compiled 20× smaller; see flexoc.model.codegen)
 JACOBIAN_LIMIT = 10_000
 
 
-def _notice(text: str) -> None:
-    """A one-line notice on stderr, once per process."""
-    if text not in _NOTICES:
-        _NOTICES.add(text)
-        sys.stderr.write(f"flexoc: {text}\n")
-        sys.stderr.flush()
 
 
 def _kernel_graph(robot, kind, free):
@@ -206,32 +199,52 @@ def kernel(robot, kind: str, free: tuple, *, derivatives: bool, compiled: bool) 
     """A robot kernel (see :func:`_kernel_graph`), compiled to C when ``compiled`` and a C
     compiler exists (else CasADi's virtual machine, with a one-line notice), with
     derivatives for the integrators' Jacobians when ``derivatives``; built once per robot."""
+    return start_kernel(robot, kind, free, derivatives=derivatives, compiled=compiled)()
+
+
+def start_kernel(robot, kind: str, free: tuple, *, derivatives: bool, compiled: bool):
+    """:func:`kernel` in two halves: the compiler starts now (when the kernel is neither
+    in memory nor on disk), and the returned call waits for it and gives the kernel; two
+    kernels started before either is waited for compile side by side."""
     key = (kind, tuple(free) if kind != "residual" else (), derivatives, compiled)
     store = _KERNELS.setdefault(robot, {})
     if key in store:
-        return store[key]
+        return lambda: store[key]
     if compiled and codegen.find_c_compiler() is None:
-        _notice("no C compiler found (set $CC or install gcc): simulating on CasADi's virtual machine, "
-                "several times slower")
+        notice_once("no C compiler found (set $CC or install gcc): simulating on CasADi's virtual machine, "
+                    "several times slower")
         compiled = False
     described = _description_key(robot, key) if compiled else None
     found = codegen.index_lookup(described) if described else None
     if found is not None:           # a robot described as before: its library, without building the graph
         store[key] = found
-        return found
+        return lambda: found
     fn = _kernel_graph(robot, kind, list(free))
-    if compiled:
-        deriv = None
-        if derivatives:
-            deriv = "jacobian" if robot.functions["inverse_dynamics"].n_instructions() <= JACOBIAN_LIMIT \
-                else "reverse"
-        try:
-            fn = codegen.compile_function(fn, derivatives=deriv)
-            codegen.index_store(described, fn)
-        except ModelError as exc:
-            _notice(f"compiling the model failed, simulating on CasADi's virtual machine: {str(exc)[:300]}")
-    store[key] = fn
-    return fn
+    if not compiled:
+        store[key] = fn
+        return lambda: fn
+    deriv = None
+    if derivatives:
+        deriv = "jacobian" if robot.functions["inverse_dynamics"].n_instructions() <= JACOBIAN_LIMIT else "reverse"
+    failed = lambda exc: notice_once(  # noqa: E731
+        f"compiling the model failed, simulating on CasADi's virtual machine: {str(exc)[:300]}")
+    try:
+        pending = codegen.start_function(fn, derivatives=deriv)
+    except ModelError as exc:
+        failed(exc)
+        store[key] = fn
+        return lambda: fn
+
+    def finish():
+        if key not in store:
+            try:
+                store[key] = pending()
+                codegen.index_store(described, store[key])
+            except ModelError as exc:
+                failed(exc)
+                store[key] = fn
+        return store[key]
+    return finish
 
 
 def _description_key(robot, key) -> str:
@@ -285,17 +298,27 @@ class _Setup:
         self.S = np.asarray(robot.input_matrix(), dtype=float)
         self.inputs = self._inputs(robot, torque, pres, base_dir)
         self.feedback, self.nxi = _feedback_function(robot, feedback) if feedback is not None else (None, 0)
-        self.residual = kernel(robot, "residual", self.free, derivatives=True, compiled=compiled)
-        self.acc = kernel(robot, "accelerations", self.free, derivatives=False, compiled=compiled) \
-            if self.free else None
-        # a back-end that compiles the whole system itself gets the kernels as CasADi graphs
+        self.own_code = own_code
+        if own_code:
+            # the back-end compiles the whole system itself and the output sampling uses its
+            # library: the kernels are CasADi graphs, and only a prescribed joint's reaction
+            # (the residual at the outputs) needs compiled code of its own
+            self.residual = kernel(robot, "residual", self.free, derivatives=False, compiled=compiled and bool(pres))
+            self.acc = kernel(robot, "accelerations", self.free, derivatives=False, compiled=False) \
+                if self.free else None
+        else:               # both kernels compile side by side
+            residual = start_kernel(robot, "residual", self.free, derivatives=True, compiled=compiled)
+            acc = start_kernel(robot, "accelerations", self.free, derivatives=False, compiled=compiled) \
+                if self.free else None
+            self.residual, self.acc = residual(), acc() if acc else None
         self.acc_ode = kernel(robot, "accelerations", self.free, derivatives=not own_code,
                               compiled=compiled and not own_code) if explicit and self.free else None
         self.system = self._system(len(robot.parameters))
         self.backends: dict = {}
         self._maps: dict = {}
+        self._ode = None
         #: whether the kernels run as compiled code (False: asked so, or no compiler)
-        self.compiled = self.residual.class_name() == "External"
+        self.compiled = own_code or self.residual.class_name() == "External"
 
     @staticmethod
     def _inputs(robot, torque, pres, base_dir):
@@ -358,7 +381,14 @@ class _Setup:
         if self.feedback is not None:
             fb = self._map("feedback", self.feedback, K)(np.asarray(T), Q, V, X[2 * nf:])[0]
             tau = tau + np.array(fb).reshape(-1, K)
-        if free:
+        if free and self.own_code:      # the back-end's compiled right-hand side: (t, x, [p, t0]) -> ẋ
+            from .dop853_c import compiled_ode
+
+            if self._ode is None:
+                self._ode = compiled_ode(self.system)
+            xdot = self._map("ode", self._ode, K)(np.asarray(T), X, np.r_[np.asarray(p, dtype=float).ravel(), 0.0])
+            A[free] = np.array(xdot)[nf:2 * nf]
+        elif free:
             args = (Q, V, tau, P) if self.acc.n_in() == 4 else (Q, V, A, tau, P)
             A[free] = np.array(self._map("acc", self.acc, K)(*args)).reshape(nf, K)
         tau_out = tau.copy()
@@ -435,6 +465,41 @@ def cache_info(robot=None) -> dict:
     setups = [s for r in robots for s in _SETUPS.get(r, {}).values()]
     return {"robots": len(robots), "setups": len(setups), "backends": sum(len(s.backends) for s in setups),
             "kernels": sum(len(_KERNELS.get(r, {})) for r in robots)}
+
+
+# --------------------------------------------------------------------------- the back-end
+
+#: ``integrator="auto"`` runs DOP853 on robots with at most this many coordinates, IDAS on
+#: larger ones. Measured (``benchmarks/bench_simulation.py``): on the paper's single link
+#: (5–6 coordinates) DOP853 is 1.5–3× faster than IDAS at equal accuracy; on the 6-link robot
+#: with 2 modes per link (36 coordinates) it is 1.8× slower, its forward dynamics (M⁻¹ by a
+#: Cholesky factorisation written out) costing more per evaluation than IDAS's residual.
+AUTO_EXPLICIT_MAX_NQ = 12
+
+
+def _auto_choice(robot, opts, torque, feedback) -> tuple[type, str]:
+    """The back-end ``integrator="auto"`` starts with, and why (for ``stats``)."""
+    if not opts.compiled or codegen.find_c_compiler() is None:
+        return IDAS, "IDAS: no compiled code"
+    if robot.nq > AUTO_EXPLICIT_MAX_NQ:
+        return IDAS, f"IDAS: {robot.nq} coordinates (DOP853 is chosen up to {AUTO_EXPLICIT_MAX_NQ})"
+    if feedback is not None or _sampled_or_python(torque):
+        # samples (a trajectory, inline arrays, a reference) would compile a new library for
+        # every call, and a Python callable has no C code
+        return IDAS, "IDAS: a sampled or Python torque (DOP853 compiles the inputs with the model)"
+    return AutoDOP853, "DOP853"
+
+
+def _sampled_or_python(spec) -> bool:
+    """Whether an input spec holds a Trajectory, inline samples {times, values} or a Python
+    callable anywhere (formulas, windows, piecewise and CSV tables do not)."""
+    if isinstance(spec, Trajectory) or callable(spec) and not isinstance(spec, Mapping):
+        return True
+    if isinstance(spec, Mapping):
+        return "times" in spec or any(_sampled_or_python(v) for v in spec.values())
+    if isinstance(spec, (list, tuple)):
+        return any(_sampled_or_python(v) for v in spec)
+    return False
 
 
 # --------------------------------------------------------------------------- simulate
@@ -563,7 +628,10 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
         if isinstance(val, bool) or not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
             raise ModelError(f"`{name}` must be a positive number, got {val!r}")
     grid = time_grid(t_final, t_eval, dt_out)
-    cls = integrator_class(opts.integrator)
+    if opts.integrator == AUTO:
+        cls, choice = _auto_choice(robot, opts, torque, feedback)
+    else:
+        cls, choice = integrator_class(opts.integrator), None
     p = robot.p0 if p is None else _vector(robot, p, len(robot.parameters), "p")
     pres = _prescriptions(robot, prescribed)
     t_setup = time.perf_counter()
@@ -576,8 +644,16 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
 
     desc = meta.get("case", "simulate") if meta else "simulate"
     if free:
-        res = integrate(setup.system, cls, x0, grid, p, **opts.tolerances, progress=progress, desc=desc,
-                        cache=setup.backends)
+        try:
+            res = integrate(setup.system, cls, x0, grid, p, **opts.tolerances(cls), progress=progress, desc=desc,
+                            cache=setup.backends)
+        except StiffProblem as exc:            # only "auto" stops on stiffness: the whole run goes to IDAS
+            cls, choice = IDAS, f"IDAS: DOP853 found the model stiff at t = {exc.t:.4g} s"
+            t0 = time.perf_counter()
+            setup = _setup(robot, torque, pres, feedback, base_dir, opts.compiled, False, False)
+            t_setup += time.perf_counter() - t0
+            res = integrate(setup.system, cls, x0, grid, p, **opts.tolerances(cls), progress=progress, desc=desc,
+                            cache=setup.backends)
         T, X, stats, success, status, message = res.t, res.x, res.stats, res.success, res.status, res.message
     else:            # every coordinate prescribed: nothing to integrate
         T, X, success, status, message = grid, np.tile(x0[:, None], (1, len(grid))), True, 0, None
@@ -585,7 +661,11 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
                  "build_time": 0.0, "wall_time": 0.0, "integrator": cls.name}
     t_out = time.perf_counter()
     Q, V, A, TAU = setup.sample(T, X, p)
-    stats.update(setup_time=t_setup, output_time=time.perf_counter() - t_out, compiled=setup.compiled)
+    tol = opts.tolerances(cls)
+    stats.update(setup_time=t_setup, output_time=time.perf_counter() - t_out, compiled=setup.compiled,
+                 rtol=tol["rtol"], atol=tol["atol"])
+    if choice is not None:
+        stats["integrator_choice"] = choice
     info = {"robot": robot.name, "p": p, **(meta or {})}
     if start is not None:
         info["initial_state"] = start

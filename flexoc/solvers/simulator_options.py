@@ -2,10 +2,10 @@
 :func:`flexoc.simulate` (its keywords, or ``options=``) and by the ``solver:`` section of
 simulation problem files, which builds it (no second list of names, defaults or checks).
 
->>> SimulatorOptions(rtol=1e-6).atol
-1e-09
->>> SimulatorOptions.build({"rtol": 1e-6}, integrator="CVODES").integrator
-'cvodes'
+>>> SimulatorOptions().integrator
+'auto'
+>>> SimulatorOptions.build({"rtol": 1e-6}, integrator="CVODES").tolerances("cvodes")["atol"]
+1e-10
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ..errors import ModelError
-from .integrators import INTEGRATORS, integrator_class
+from .integrators import AUTO, INTEGRATORS, default_tolerances, integrator_class
 
 
 def _positive(value):
@@ -43,6 +43,8 @@ def _flag(value):
 
 
 def _integrator(value):
+    if isinstance(value, str) and value.lower() == AUTO:
+        return AUTO
     try:
         cls = integrator_class(value)
     except ModelError:
@@ -52,9 +54,9 @@ def _integrator(value):
 
 #: per option: (check returning the normalised value or raising ValueError, what is expected)
 _CHECKS = {
-    "integrator": (_integrator, lambda: f"one of {', '.join(INTEGRATORS)}"),   # the registry as it is now
-    "rtol": (_positive, "a positive number"),
-    "atol": (_positive, "a positive number"),
+    "integrator": (_integrator, lambda: f"one of {', '.join([AUTO, *INTEGRATORS])}"),   # the registry as it is now
+    "rtol": (_optional_positive, "a positive number or null (the integrator's default)"),
+    "atol": (_optional_positive, "a positive number (in each state's unit) or null (the integrator's default)"),
     "max_step": (_optional_positive, "a positive number (s) or null"),
     "max_num_steps": (_count, "a positive integer"),
     "compiled": (_flag, "true or false"),
@@ -83,19 +85,24 @@ class SimulatorOptions:
     ``simulate`` or ``options=``) and the ``solver:`` section of simulation problem files.
     """
 
-    integrator: str | type = "idas"
-    """Integrator back-end: a name of :data:`~flexoc.solvers.integrators.INTEGRATORS`
+    integrator: str | type = "auto"
+    """Integrator back-end: ``"auto"``, a name of :data:`~flexoc.solvers.integrators.INTEGRATORS`
     (``"idas"``: BDF on the DAE, for any model; ``"cvodes"``: BDF on the ODE; ``"dop853"``:
     explicit 8th order, faster at equal accuracy on non-stiff models) or an ``Integrator``
-    subclass."""
-    rtol: float = 1e-8
-    """Relative tolerance of the integrator's local error test (dimensionless)."""
-    atol: float = 1e-9
-    """Absolute tolerance of the local error test, in each state's unit (rad, m, rad/s, m/s).
-    The defaults come from the convergence study of ``benchmarks/bench_simulation.py`` (the
-    paper's single link, 10 s): the fewest steps that keep the tip error within half of 1e-6
-    of its peak (5.9e-8 m of 0.15 m) and the angles within 5e-8 rad (3.7e-8 rad), 10.7k
-    steps where rtol 1e-8/atol 1e-10 took 16.2k for 3.2e-8 m."""
+    subclass. ``"auto"`` runs DOP853 where it is measured faster — compiled code, inputs
+    with C code (formulas, tables), at most :data:`~flexoc.solvers.simulate.AUTO_EXPLICIT_MAX_NQ`
+    coordinates — and hands the run to IDAS if DOP853 finds the model stiff (kHz axial
+    modes, stiff joints); IDAS everywhere else. ``stats["integrator"]`` says which ran."""
+    rtol: float | None = None
+    """Relative tolerance of the integrator's local error test (dimensionless); None: the
+    back-end's default (IDAS and CVODES 1e-8, DOP853 1e-7)."""
+    atol: float | None = None
+    """Absolute tolerance of the local error test, in each state's unit (rad, m, rad/s, m/s);
+    None: the back-end's default (IDAS and CVODES 1e-10, DOP853 1e-8). The defaults come
+    from the tolerance study of ``benchmarks/bench_simulation.py`` (the paper's single link,
+    10 s, against IDAS at rtol 1e-12): for each back-end the setting with the fewest steps
+    that keeps the tip error within 7.5e-8 m (half of 1e-6 of its 0.15 m peak) and the angles within
+    5e-8 rad (half of 1e-7) — see the README's table of the errors each default gives."""
     max_step: float | None = None
     """Largest integration step (s); None for no limit."""
     max_num_steps: int = 1_000_000
@@ -126,10 +133,12 @@ class SimulatorOptions:
             return options
         return cls(**merged)
 
-    @property
-    def tolerances(self) -> dict:
-        """The back-end's keyword arguments (see ``Integrator``)."""
-        return {"rtol": self.rtol, "atol": self.atol, "max_step": self.max_step, "max_num_steps": self.max_num_steps}
+    def tolerances(self, integrator) -> dict:
+        """The keyword arguments of the back-end ``integrator`` (a name or class; see
+        ``Integrator``), its own default for a tolerance that is None."""
+        rtol, atol = default_tolerances(integrator_class(integrator))
+        return {"rtol": rtol if self.rtol is None else self.rtol, "atol": atol if self.atol is None else self.atol,
+                "max_step": self.max_step, "max_num_steps": self.max_num_steps}
 
 
 __all__ = ["SimulatorOptions", "check_option", "expected_option"]
