@@ -266,3 +266,29 @@ def test_a_compiled_ocp_is_compiled_once_for_every_later_process(tmp_path):
     assert first["compiled"] >= 1 and "compiling ocp" in err1
     assert second["compiled"] == 0 and n2 == n1 and "compiling" not in err2
     assert second["tau"] == first["tau"]
+
+
+@needs_cc
+def test_libraries_started_together_compile_side_by_side_and_a_failure_frees_its_lock(tmp_path):
+    """Two libraries started before either is waited for (as a robot's kernels are) both
+    compile and load; a compiler error is a ModelError naming the library, and leaves no
+    lock or partial file behind (the same library then compiles)."""
+    import casadi as ca
+
+    from flexoc.model import codegen
+
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("side_a", [x], [ca.sin(x) * 2])
+    g = ca.Function("side_b", [x], [ca.exp(x) + x[0] * x[1]])
+    pending = [codegen.start_function(fn, tmp_path, quiet=True) for fn in (f, g)]
+    F, G = (p() for p in pending)
+    assert F.class_name() == G.class_name() == "External"
+    assert np.allclose(np.array(F([0.3, 0.4])).ravel(), 2 * np.sin([0.3, 0.4]), rtol=1e-15)
+    assert np.allclose(np.array(G([0.3, 0.4])).ravel(), np.exp([0.3, 0.4]) + 0.12, rtol=1e-15)
+    h = ca.Function("side_c", [x], [x * 3])
+    with pytest.raises(flexoc.ModelError, match="compiling side_c"):
+        codegen.compile_function(h, tmp_path, ("-O1", "-fno-such-option", *codegen.BASE_FLAGS), quiet=True)
+    H = codegen.compile_function(h, tmp_path, ("-O1", *codegen.BASE_FLAGS), quiet=True)
+    assert np.allclose(np.array(H([1.0, 2.0])).ravel(), [3.0, 6.0])
+    leftovers = [p.name for p in tmp_path.iterdir() if not p.name.endswith((".so", ".lock"))]
+    assert leftovers == []

@@ -33,6 +33,14 @@ gcc 12 on this project's graphs, 2 cores under load (load average 3–6); time o
 but its register allocation grows faster than linearly with the size of CasADi's
 single-function code, so libraries above :data:`O1_LIMIT` instructions (the function and
 its derivatives together) are compiled at -O0, still 5× faster than the virtual machine.
+Even -O0 grows faster than linearly, in gcc's out-of-SSA pass, with the live variables of
+one function: the 6-link robot with flexible joints (36 coordinates, a larger graph than the
+table's) has a reverse derivative of 414k instructions and 31k locals that took 60 s, and
+318k once the inverse dynamics' common subexpressions are merged, 24 s.
+
+A library's C files are compiled side by side (:func:`start_library` queues one compiler per
+file, at most one per core, the largest first) and linked once all are done; a caller may
+start several libraries before waiting for any (``flexoc.solvers.simulate.start_kernel``).
 ``-ffp-contract=off`` keeps the arithmetic of the virtual machine (no fused multiply-add),
 so compiled and interpreted runs agree to the last bits.
 """
