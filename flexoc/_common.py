@@ -182,9 +182,11 @@ def wall_time_expired() -> bool:
 _NOTICES: set[str] = set()
 
 
-def notice_once(text: str) -> None:
-    """A one-line notice ``flexoc: text`` on stderr, once per process."""
-    if text not in _NOTICES:
-        _NOTICES.add(text)
+def notice_once(text: str, key: str | None = None) -> None:
+    """A one-line notice ``flexoc: text`` on stderr, once per process (per ``key`` if given,
+    else per text)."""
+    key = text if key is None else key
+    if key not in _NOTICES:
+        _NOTICES.add(key)
         sys.stderr.write(f"flexoc: {text}\n")
         sys.stderr.flush()

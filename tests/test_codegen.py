@@ -157,7 +157,11 @@ def test_compiled_nlpsol_solves_as_the_symbolic_one_and_is_cached(tmp_path):
     before = codegen.STATS["compiled"]
     sol = codegen.compiled_nlpsol("rosenbrock", "ipopt", nlp, opts, directory=tmp_path)(**args)
     again = codegen.compiled_nlpsol("rosenbrock", "ipopt", nlp, opts, directory=tmp_path)(**args)
+    # IPOPT's run-time options do not change the code: the same library, not a new one
+    other = codegen.compiled_nlpsol("rosenbrock", "ipopt", nlp, {**opts, "ipopt.max_iter": 50, "ipopt.print_level": 0},
+                                    directory=tmp_path)(**args)
     assert codegen.STATS["compiled"] == before + 1
+    assert np.allclose(np.array(other["x"]).ravel(), [0.7, 0.49], rtol=0, atol=1e-8)
     assert np.allclose(np.array(sol["x"]), np.array(ref["x"]), rtol=0, atol=1e-10)
     assert np.allclose(np.array(again["x"]).ravel(), [0.7, 0.49], rtol=0, atol=1e-8)
 

@@ -241,18 +241,28 @@ def test_auto_runs_dop853_on_the_paper_link_within_the_accuracy_target():
 
 @needs_cc
 def test_auto_hands_a_stiff_model_to_idas(capsys):
-    """An axial mode (~2 kHz) holds DOP853's step at its stability limit below 2 ms: "auto"
-    gives the run to IDAS, which integrates it from the start exactly as when asked for;
-    DOP853 asked for by name goes on and says IDAS is likely faster."""
-    robot = flexoc.load_robot(PAPER, overrides={"links.1.modes.axial": 1})
+    """A stiff damped joint (k = 2e5 N·m/rad, c = 500 N·m·s/rad) holds DOP853's step at its
+    stability limit, 25 µs, from the start (over 10 s it takes 9.4 s where IDAS takes 0.044 s): "auto"
+    gives the run to IDAS, which integrates it from the start exactly as when asked for, and
+    remembers it for the next call; DOP853 asked for by name goes on and says IDAS is likely
+    faster."""
+    robot = flexoc.load_robot(PAPER, overrides={"joints.1.stiffness": 2e5, "joints.1.damping": 500.0})
     auto = simulate(robot, 0.5, torque=[PULSE])
     assert auto.success and auto.stats["integrator"] == "idas"
     assert auto.stats["integrator_choice"].startswith("IDAS: DOP853 found the model stiff at t = ")
+    assert auto.stats["discarded_time"] > 0          # what the DOP853 attempt cost is counted
     idas = simulate(robot, 0.5, torque=[PULSE], integrator="idas")
     assert np.array_equal(auto.q, idas.q)
+    again = simulate(robot, 0.5, torque=[PULSE])       # the verdict is kept: straight to IDAS
+    assert again.stats["integrator_choice"].endswith("(an earlier call)") and again.stats["discarded_time"] == 0
+    assert np.array_equal(again.q, idas.q)
     rk = simulate(robot, 0.5, torque=[PULSE], integrator="dop853")
     assert rk.success and "looks stiff from t = " in capsys.readouterr().err
     assert np.max(np.abs(rk.q - idas.q)) < 1e-6
+    # an undamped axial mode (~2 kHz) holds DOP853 at 1-ms steps, where it is still 3.4x
+    # faster than IDAS (which must resolve the excited mode): not handed over
+    axial = flexoc.load_robot(PAPER, overrides={"links.1.modes.axial": 1})
+    assert simulate(axial, 0.5, torque=[PULSE]).stats["integrator"] == "dop853"
 
 
 def test_auto_keeps_idas_where_dop853_would_not_pay():

@@ -140,7 +140,7 @@ def _lock(path: Path):
 
 
 def _unlock(fh) -> None:
-    if fh is not None:
+    if fh is not None and not fh.closed:
         import fcntl
 
         fcntl.flock(fh, fcntl.LOCK_UN)
@@ -151,15 +151,24 @@ class _Job:
     """One compiler process, queued until a core is free (:func:`_pump`)."""
 
     def __init__(self, argv: list, size: int, log: Path):
-        self.argv, self.size, self.log, self.proc = argv, size, log, None
+        self.argv, self.size, self.log, self.proc, self.error = argv, size, log, None, None
 
     def start(self):
-        with open(self.log, "w") as err:
-            self.proc = subprocess.Popen(self.argv, stdout=subprocess.DEVNULL, stderr=err)
+        try:
+            with open(self.log, "w") as err:
+                self.proc = subprocess.Popen(self.argv, stdout=subprocess.DEVNULL, stderr=err)
+        except OSError as exc:          # the compiler could not be started: a failed job
+            self.error = f"{self.argv[0]}: {exc}"
+
+    @property
+    def done(self) -> bool:
+        return self.error is not None or self.proc is not None and self.proc.poll() is not None
 
     def wait(self) -> tuple[int, str]:
         """(exit code, stderr) once it ran; keeps the queue moving while it waits."""
-        while self.proc is None or self.proc.poll() is None:
+        while not self.done:
+            if self.proc is None and self not in _QUEUE:
+                return 1, "cancelled"
             _pump()
             if self.proc is not None:
                 try:
@@ -169,6 +178,8 @@ class _Job:
             else:
                 time.sleep(0.05)
         _pump()
+        if self.error is not None:
+            return 1, self.error
         return self.proc.returncode, self.log.read_text(errors="replace")
 
     def cancel(self):
@@ -187,12 +198,13 @@ _RUNNING: list[_Job] = []
 def _pump() -> None:
     """Start queued compilations, the largest source first, while fewer run than there are cores:
     the largest file is the critical path, and the small ones fill the other cores around it."""
-    _RUNNING[:] = [job for job in _RUNNING if job.proc.poll() is None]
+    _RUNNING[:] = [job for job in _RUNNING if not job.done]
     while _QUEUE and len(_RUNNING) < (os.cpu_count() or 1):
         job = max(_QUEUE, key=lambda j: j.size)
         _QUEUE.remove(job)
         job.start()
-        _RUNNING.append(job)
+        if not job.done:
+            _RUNNING.append(job)
 
 
 class Pending:
@@ -204,9 +216,33 @@ class Pending:
         self.lib, self._what, self._quiet, self._cc, self._flags = lib, what, quiet, cc, flags
         self._lock, self._tmp, self._jobs, self._objects = lock, tmp, jobs, objects
         self._t0 = time.perf_counter()
+        self._outcome = None            # the path, or the exception, once finished
 
     def result(self) -> Path:
-        """The library's path once compiled (ModelError if the compiler failed)."""
+        """The library's path once compiled (ModelError if the compiler failed); the same
+        answer on every later call."""
+        if self._outcome is None:
+            try:
+                self._outcome = self._finish()
+            except BaseException as exc:
+                self._outcome = exc
+        if isinstance(self._outcome, BaseException):
+            raise self._outcome
+        return self._outcome
+
+    def cancel(self) -> None:
+        """Stop the compilation (its compilers killed, its files removed, its lock released)."""
+        if self._outcome is None:
+            self._outcome = ModelError(f"compiling {self._what} was cancelled")
+            self._cleanup()
+
+    def _cleanup(self) -> None:
+        for job in self._jobs:
+            job.cancel()
+        shutil.rmtree(self._tmp, ignore_errors=True)
+        _unlock(self._lock)
+
+    def _finish(self) -> Path:
         try:
             errors = [job.wait() for job in self._jobs]
             failed = [err for code, err in errors if code != 0]
@@ -225,13 +261,10 @@ class Pending:
             STATS["compiled"] += 1
             STATS["compile_time"] += dt
             if not self._quiet:
-                _note(f"flexoc: compiled {self._what} in {dt:.1f} s\n")
+                _note(f"flexoc: compiled {self._what}, ready after {dt:.1f} s\n")
             return self.lib
         finally:
-            for job in self._jobs:
-                job.cancel()
-            shutil.rmtree(self._tmp, ignore_errors=True)
-            _unlock(self._lock)
+            self._cleanup()
 
 
 def start_library(name: str, key: str, write_source: Callable[[Path], tuple[Path, int]], *,
@@ -366,7 +399,11 @@ def start_function(fn: ca.Function, directory: str | os.PathLike | None = None,
         return files, sum(part.n_instructions() for part in parts)
 
     found = start_library(name, key, write_source, flags=flags, directory=directory, quiet=quiet)
-    return lambda: _load(name, found.result() if isinstance(found, Pending) else found)
+
+    def finish() -> ca.Function:
+        return _load(name, found.result() if isinstance(found, Pending) else found)
+    finish.cancel = found.cancel if isinstance(found, Pending) else (lambda: None)
+    return finish
 
 
 def library_of(fn: ca.Function) -> Path | None:
@@ -428,7 +465,10 @@ def compiled_nlpsol(name: str, plugin: str, nlp: Mapping, options: Mapping | Non
     sym = type(nlp["x"])
     p = nlp.get("p", sym(0, 1))
     problem = ca.Function("nlp", [nlp["x"], p], [nlp["f"], nlp.get("g", sym(0, 1))])
-    key = "\0".join(["nlpsol", ca.__version__, name, plugin, json.dumps(options, sort_keys=True, default=repr),
+    # options that only steer the solver's run (IPOPT's tolerances, iteration limits, output)
+    # leave the code as it is: they are applied when the library is loaded, not keyed
+    shaping = {k: v for k, v in options.items() if not _run_time_option(k)}
+    key = "\0".join(["nlpsol", ca.__version__, name, plugin, json.dumps(shaping, sort_keys=True, default=repr),
                      problem.serialize()])
 
     def write_source(folder: Path) -> tuple[Path, int]:
@@ -448,6 +488,15 @@ def compiled_nlpsol(name: str, plugin: str, nlp: Mapping, options: Mapping | Non
     # options that shape the symbolic construction mean nothing to a solver built from code
     loaded = {k: v for k, v in options.items() if k not in _CONSTRUCTION_OPTIONS}
     return ca.nlpsol(name, plugin, str(lib), loaded)
+
+
+def _run_time_option(key: str) -> bool:
+    """Whether an nlpsol option leaves the generated code unchanged (IPOPT's own options but
+    the Hessian's kind, which decides whether the Lagrangian's Hessian is generated, and
+    CasADi's printing and timing)."""
+    if key.startswith("ipopt."):
+        return key != "ipopt.hessian_approximation"
+    return key in {"print_time", "verbose_init", "record_time", "error_on_fail", "verbose"}
 
 
 #: nlpsol options that act on the symbolic problem only (rejected when loading a library)

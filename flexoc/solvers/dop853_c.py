@@ -24,7 +24,7 @@ from ..errors import ModelError
 from ..model import codegen
 
 #: bumped whenever the loop's C source changes (part of the cache key)
-LOOP_VERSION = "9"
+LOOP_VERSION = "10"
 
 _LOOP = r"""
 /* ---------------- flexoc: DOP853 loop around flexoc_ode(t, x, p) -> dx/dt ---------------- */
@@ -87,12 +87,17 @@ CASADI_SYMBOL_EXPORT int flexoc_dop853(int nx, const double* x0, const double* p
   ws.p = p; ws.evals = 0;
   double* K = (double*) malloc(sizeof(double) * 13 * nx);
   double* x = (double*) malloc(sizeof(double) * 5 * nx);
-  if (!ws.arg || !ws.res || !ws.iw || !ws.w || !K || !x) return 4;
+  counts[0] = counts[1] = counts[2] = counts[3] = 0;
+  *t_reached = grid[0];
+  *t_stiff = -1.0;
+  if (!ws.arg || !ws.res || !ws.iw || !ws.w || !K || !x) {
+    free(ws.arg); free(ws.res); free(ws.iw); free(ws.w); free(K); free(x);
+    return 4;
+  }
   double *xn = x + nx, *y = x + 2 * nx, *scale = x + 3 * nx, *e = x + 4 * nx;
   int status = 0, rejected_last = 0, g = 1, stiff_run = 0, calm_run = 0;
   long steps = 0, rejected = 0, stiff_steps = 0;
   double t = grid[0], t_end = grid[ng - 1], h;
-  *t_stiff = -1.0;
   memcpy(x, x0, sizeof(double) * nx);
   if (flexoc_rhs(&ws, t, x, K)) { status = 5; goto done; }
   { /* scipy's starting step */
@@ -152,7 +157,7 @@ CASADI_SYMBOL_EXPORT int flexoc_dop853(int nx, const double* x0, const double* p
         stiff_steps++;
         if (++stiff_run == 15 && *t_stiff < 0) {
           *t_stiff = t + hh;
-          if (stop_if_stiff) { t += hh; memcpy(x, xn, sizeof(double) * nx); status = 6; goto done; }
+          if (stop_if_stiff) { status = 6; goto done; }   /* the caller starts again with IDAS */
         }
       } else if (++calm_run == 6) {
         stiff_run = 0;

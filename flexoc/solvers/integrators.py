@@ -131,7 +131,7 @@ class Integrator:
     description: str = ""
     own_code: bool = False
     #: the tolerances used when none are given (``rtol``, ``atol``): per back-end, because
-    #: one tolerance gives different errors with different methods; see :data:`DEFAULT_TOLERANCES`
+    #: one tolerance gives different errors with different methods; see :func:`default_tolerances`
     default_rtol: float = 1e-8
     default_atol: float = 1e-10
 
@@ -252,11 +252,13 @@ class DOP853(Integrator):
     stop_if_stiff = False
     #: the problem looks stiff when 15 steps in a row are held at the stability limit
     #: (Hairer's test, h|λ| > 6.1) below this length (s): eigenvalues above ~6/STIFF_STEP
-    #: (~3000 s⁻¹, 500 Hz). The paper's link (≤ 64 Hz) runs at its stability limit too, at
-    #: 15-50 ms steps, and DOP853 is still 2-3× faster than IDAS there; at steps this short
-    #: its 13 evaluations per step cost more than IDAS's implicit steps (~1 ms each, sized by
-    #: accuracy, on these models).
-    stiff_step = 2e-3
+    #: (~3e4 s⁻¹, 5 kHz). Measured on the paper's link, 10 s (benchmarks/bench_simulation.py
+    #: and the tests): with a stiff damped joint (k = 2e5 N·m/rad, c = 500 N·m·s/rad) DOP853
+    #: is held at 25 µs steps and takes 9.4 s where IDAS takes 0.044 s; with an undamped
+    #: axial mode (~2 kHz) it is held at 1 ms steps and is 3.4× faster than IDAS (0.29 s
+    #: against 0.98 s), IDAS having to resolve the excited mode too; with the stiff joint
+    #: undamped (0.2 ms steps) both take 1.35 s.
+    stiff_step = 2e-4
 
     def __init__(self, system, grid, **kw):
         from ..model.codegen import find_c_compiler
@@ -289,7 +291,8 @@ class DOP853(Integrator):
             from .._common import notice_once
 
             notice_once(f"DOP853: the problem looks stiff from t = {p[-1] + stiff_at[0]:.6g} s (its step is held "
-                        "at the explicit method's stability limit); integrator='idas' is likely faster")
+                        "at the explicit method's stability limit); integrator='idas' is likely faster",
+                        key="dop853 stiff")
         return out.T, {"steps": counts[0], "residual_evals": counts[1], "error_test_failures": counts[2]}
 
 

@@ -46,7 +46,7 @@ from ..model.linalg import cholesky_solve
 from ..results.trajectory import STATUS, Trajectory
 from .inputs import keep_alive, time_function
 from .integration import integrate, time_grid
-from .integrators import AUTO, IDAS, INTEGRATORS, AutoDOP853, DynamicSystem, StiffProblem, integrator_class
+from .integrators import AUTO, DOP853, IDAS, INTEGRATORS, AutoDOP853, DynamicSystem, StiffProblem, integrator_class
 from .simulator_options import SimulatorOptions
 
 # --------------------------------------------------------------------------- inputs
@@ -209,7 +209,7 @@ def start_kernel(robot, kind: str, free: tuple, *, derivatives: bool, compiled: 
     key = (kind, tuple(free) if kind != "residual" else (), derivatives, compiled)
     store = _KERNELS.setdefault(robot, {})
     if key in store:
-        return lambda: store[key]
+        return _ready(store[key])
     if compiled and codegen.find_c_compiler() is None:
         notice_once("no C compiler found (set $CC or install gcc): simulating on CasADi's virtual machine, "
                     "several times slower")
@@ -218,11 +218,11 @@ def start_kernel(robot, kind: str, free: tuple, *, derivatives: bool, compiled: 
     found = codegen.index_lookup(described) if described else None
     if found is not None:           # a robot described as before: its library, without building the graph
         store[key] = found
-        return lambda: found
+        return _ready(found)
     fn = _kernel_graph(robot, kind, list(free))
     if not compiled:
         store[key] = fn
-        return lambda: fn
+        return _ready(fn)
     deriv = None
     if derivatives:
         deriv = "jacobian" if robot.functions["inverse_dynamics"].n_instructions() <= JACOBIAN_LIMIT else "reverse"
@@ -233,7 +233,7 @@ def start_kernel(robot, kind: str, free: tuple, *, derivatives: bool, compiled: 
     except ModelError as exc:
         failed(exc)
         store[key] = fn
-        return lambda: fn
+        return _ready(fn)
 
     def finish():
         if key not in store:
@@ -244,6 +244,14 @@ def start_kernel(robot, kind: str, free: tuple, *, derivatives: bool, compiled: 
                 failed(exc)
                 store[key] = fn
         return store[key]
+    finish.cancel = pending.cancel
+    return finish
+
+
+def _ready(fn):
+    """A kernel already built, in the form :func:`start_kernel` returns."""
+    finish = lambda: fn  # noqa: E731
+    finish.cancel = lambda: None
     return finish
 
 
@@ -310,15 +318,23 @@ class _Setup:
             residual = start_kernel(robot, "residual", self.free, derivatives=True, compiled=compiled)
             acc = start_kernel(robot, "accelerations", self.free, derivatives=False, compiled=compiled) \
                 if self.free else None
-            self.residual, self.acc = residual(), acc() if acc else None
+            try:
+                self.residual = residual()
+            except BaseException:
+                if acc:
+                    acc.cancel()        # no compilation left running, holding its lock
+                raise
+            self.acc = acc() if acc else None
         self.acc_ode = kernel(robot, "accelerations", self.free, derivatives=not own_code,
                               compiled=compiled and not own_code) if explicit and self.free else None
         self.system = self._system(len(robot.parameters))
         self.backends: dict = {}
         self._maps: dict = {}
         self._ode = None
+        #: when DOP853 found this set-up's model stiff (s), else None ("auto" then runs IDAS)
+        self.stiff_at = None
         #: whether the kernels run as compiled code (False: asked so, or no compiler)
-        self.compiled = own_code or self.residual.class_name() == "External"
+        self.compiled = self.residual.class_name() == "External"
 
     @staticmethod
     def _inputs(robot, torque, pres, base_dir):
@@ -366,11 +382,12 @@ class _Setup:
             self._maps[name, K] = fn.map(K)
         return self._maps[name, K]
 
-    def sample(self, T, X, p):
+    def sample(self, T, X, p, from_library: bool = False):
         """q, v, a, tau (K × ...) at the times T (s) from the states X (nx × K): every
         kernel mapped once over the grid (compiled code when the kernels are). The
         accelerations are solved from the states (IDAS's interpolated ones are not under
-        its error test); a prescribed joint's torque includes the reaction it needs."""
+        its error test), by the DOP853 library's own right-hand side when ``from_library``;
+        a prescribed joint's torque includes the reaction it needs."""
         K, nf, nq = len(T), len(self.free), self.nq
         free, pres = list(self.free), list(self.pres)
         tau, th, thd, thdd = (np.array(o).reshape(-1, K) for o in self._map("inputs", self.inputs, K)(np.asarray(T)))
@@ -381,7 +398,7 @@ class _Setup:
         if self.feedback is not None:
             fb = self._map("feedback", self.feedback, K)(np.asarray(T), Q, V, X[2 * nf:])[0]
             tau = tau + np.array(fb).reshape(-1, K)
-        if free and self.own_code:      # the back-end's compiled right-hand side: (t, x, [p, t0]) -> ẋ
+        if free and from_library:      # DOP853's compiled right-hand side: (t, x, [p, t0]) -> ẋ
             from .dop853_c import compiled_ode
 
             if self._ode is None:
@@ -643,27 +660,43 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     robot.check_inertia(q_start, p, free=free, where="simulate")     # a clear error, not a singular solve
 
     desc = meta.get("case", "simulate") if meta else "simulate"
+    discarded = 0.0
     if free:
-        try:
-            res = integrate(setup.system, cls, x0, grid, p, **opts.tolerances(cls), progress=progress, desc=desc,
-                            cache=setup.backends)
-        except StiffProblem as exc:            # only "auto" stops on stiffness: the whole run goes to IDAS
-            cls, choice = IDAS, f"IDAS: DOP853 found the model stiff at t = {exc.t:.4g} s"
+        def to_idas(reason):               # "auto" hands the whole run to IDAS
+            nonlocal cls, choice, setup, t_setup
+            cls, choice = IDAS, f"IDAS: {reason}"
             t0 = time.perf_counter()
             setup = _setup(robot, torque, pres, feedback, base_dir, opts.compiled, False, False)
             t_setup += time.perf_counter() - t0
-            res = integrate(setup.system, cls, x0, grid, p, **opts.tolerances(cls), progress=progress, desc=desc,
-                            cache=setup.backends)
+
+        if cls is AutoDOP853 and setup.stiff_at is not None:
+            to_idas(f"DOP853 found the model stiff at t = {setup.stiff_at:.4g} s (an earlier call)")
+        while True:
+            t0 = time.perf_counter()
+            try:
+                res = integrate(setup.system, cls, x0, grid, p, **opts.tolerances(cls), progress=progress,
+                                desc=desc, cache=setup.backends)
+                break
+            except StiffProblem as exc:    # only "auto" stops on stiffness
+                setup.stiff_at = exc.t
+                reason = f"DOP853 found the model stiff at t = {exc.t:.4g} s"
+            except ModelError as exc:      # DOP853's library could not be built
+                if cls is not AutoDOP853:
+                    raise
+                reason = f"DOP853 could not be built: {str(exc)[:200]}"
+            discarded += time.perf_counter() - t0
+            to_idas(reason)
         T, X, stats, success, status, message = res.t, res.x, res.stats, res.success, res.status, res.message
     else:            # every coordinate prescribed: nothing to integrate
         T, X, success, status, message = grid, np.tile(x0[:, None], (1, len(grid))), True, 0, None
         stats = {"steps": 0, "residual_evals": 0, "jacobian_evals": 0, "error_test_failures": 0, "runs": 0,
                  "build_time": 0.0, "wall_time": 0.0, "integrator": cls.name}
     t_out = time.perf_counter()
-    Q, V, A, TAU = setup.sample(T, X, p)
+    own = issubclass(cls, DOP853)          # its library also gives the accelerations at the outputs
+    Q, V, A, TAU = setup.sample(T, X, p, from_library=own)
     tol = opts.tolerances(cls)
-    stats.update(setup_time=t_setup, output_time=time.perf_counter() - t_out, compiled=setup.compiled,
-                 rtol=tol["rtol"], atol=tol["atol"])
+    stats.update(setup_time=t_setup, output_time=time.perf_counter() - t_out, compiled=setup.compiled or own,
+                 rtol=tol["rtol"], atol=tol["atol"], discarded_time=discarded)
     if choice is not None:
         stats["integrator_choice"] = choice
     info = {"robot": robot.name, "p": p, **(meta or {})}

@@ -91,8 +91,9 @@ class SimulatorOptions:
     explicit 8th order, faster at equal accuracy on non-stiff models) or an ``Integrator``
     subclass. ``"auto"`` runs DOP853 where it is measured faster — compiled code, inputs
     with C code (formulas, tables), at most :data:`~flexoc.solvers.simulate.AUTO_EXPLICIT_MAX_NQ`
-    coordinates — and hands the run to IDAS if DOP853 finds the model stiff (kHz axial
-    modes, stiff joints); IDAS everywhere else. ``stats["integrator"]`` says which ran."""
+    coordinates — and hands the run to IDAS if DOP853 finds the model stiff (its step held
+    at the stability limit below 0.2 ms, as by a stiff damped joint); IDAS everywhere else.
+    ``stats["integrator"]`` says which ran and ``stats["integrator_choice"]`` why."""
     rtol: float | None = None
     """Relative tolerance of the integrator's local error test (dimensionless); None: the
     back-end's default (IDAS and CVODES 1e-8, DOP853 1e-7)."""
