@@ -55,6 +55,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -167,7 +168,9 @@ class _Job:
     def wait(self) -> tuple[int, str]:
         """(exit code, stderr) once it ran; keeps the queue moving while it waits."""
         while not self.done:
-            if self.proc is None and self not in _QUEUE:
+            with _QUEUE_LOCK:
+                cancelled = self.proc is None and self.error is None and self not in _QUEUE
+            if cancelled:
                 return 1, "cancelled"
             _pump()
             if self.proc is not None:
@@ -183,8 +186,9 @@ class _Job:
         return self.proc.returncode, self.log.read_text(errors="replace")
 
     def cancel(self):
-        if self in _QUEUE:
-            _QUEUE.remove(self)
+        with _QUEUE_LOCK:
+            if self in _QUEUE:
+                _QUEUE.remove(self)
         if self.proc is not None and self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
@@ -193,18 +197,20 @@ class _Job:
 #: compiler processes waiting for a core, and running (this process's; at most one per core)
 _QUEUE: list[_Job] = []
 _RUNNING: list[_Job] = []
+_QUEUE_LOCK = threading.Lock()
 
 
 def _pump() -> None:
     """Start queued compilations, the largest source first, while fewer run than there are cores:
     the largest file is the critical path, and the small ones fill the other cores around it."""
-    _RUNNING[:] = [job for job in _RUNNING if not job.done]
-    while _QUEUE and len(_RUNNING) < (os.cpu_count() or 1):
-        job = max(_QUEUE, key=lambda j: j.size)
-        _QUEUE.remove(job)
-        job.start()
-        if not job.done:
-            _RUNNING.append(job)
+    with _QUEUE_LOCK:                   # threads of one process share the queue
+        _RUNNING[:] = [job for job in _RUNNING if not job.done]
+        while _QUEUE and len(_RUNNING) < (os.cpu_count() or 1):
+            job = max(_QUEUE, key=lambda j: j.size)
+            _QUEUE.remove(job)
+            job.start()
+            if not job.done:
+                _RUNNING.append(job)
 
 
 class Pending:
@@ -301,7 +307,8 @@ def start_library(name: str, key: str, write_source: Callable[[Path], tuple[Path
         for src, obj in zip(sources, objects):
             jobs.append(_Job([cc, *compile_flags, "-c", str(src), "-o", str(obj)], Path(src).stat().st_size,
                              Path(obj).with_suffix(".log")))
-        _QUEUE.extend(jobs)
+        with _QUEUE_LOCK:
+            _QUEUE.extend(jobs)
         _pump()
         return Pending(lib, what, quiet, cc, flags, lock, tmp, jobs, objects)
     except BaseException:
