@@ -170,8 +170,6 @@ _KERNELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 JACOBIAN_LIMIT = 10_000
 
 
-
-
 def _kernel_graph(robot, kind, free):
     """The SX Function of a kernel: ``residual`` (q, v, a, p) -> M a + h, the inverse
     dynamics; ``accelerations``, the free accelerations solving the equations of the free
@@ -306,7 +304,6 @@ class _Setup:
         self.S = np.asarray(robot.input_matrix(), dtype=float)
         self.inputs = self._inputs(robot, torque, pres, base_dir)
         self.feedback, self.nxi = _feedback_function(robot, feedback) if feedback is not None else (None, 0)
-        self.own_code = own_code
         if own_code:
             # the back-end compiles the whole system itself and the output sampling uses its
             # library: the kernels are CasADi graphs, and only a prescribed joint's reaction
@@ -519,6 +516,33 @@ def _sampled_or_python(spec) -> bool:
     return False
 
 
+def _integrate(setup_for, setup, cls, choice, x0, grid, p, opts, **run):
+    """Integrate the set-up's system with the back-end ``cls``. For "auto" (``AutoDOP853``)
+    the run goes to IDAS, from its start, when DOP853 finds the model stiff (now, or in an
+    earlier call on the same set-up) or its library cannot be built. Returns (result,
+    back-end, choice, set-up, seconds of a discarded DOP853 attempt)."""
+    def run_with(back_end, on):
+        return integrate(on.system, back_end, x0, grid, p, **opts.tolerances(back_end), cache=on.backends, **run)
+
+    if cls is not AutoDOP853:
+        return run_with(cls, setup), cls, choice, setup, 0.0
+    discarded = 0.0
+    if setup.stiff_at is not None:
+        reason = f"DOP853 found the model stiff at t = {setup.stiff_at:.4g} s (an earlier call)"
+    else:
+        t0 = time.perf_counter()
+        try:
+            return run_with(cls, setup), cls, choice, setup, 0.0
+        except StiffProblem as exc:        # only "auto" stops on stiffness
+            setup.stiff_at = exc.t
+            reason = f"DOP853 found the model stiff at t = {exc.t:.4g} s"
+        except ModelError as exc:          # DOP853's library could not be built
+            reason = f"DOP853 could not be built: {str(exc)[:200]}"
+        discarded = time.perf_counter() - t0
+    idas = setup_for(IDAS)
+    return run_with(IDAS, idas), IDAS, f"IDAS: {reason}", idas, discarded
+
+
 # --------------------------------------------------------------------------- simulate
 
 
@@ -651,9 +675,16 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
         cls, choice = integrator_class(opts.integrator), None
     p = robot.p0 if p is None else _vector(robot, p, len(robot.parameters), "p")
     pres = _prescriptions(robot, prescribed)
-    t_setup = time.perf_counter()
-    setup = _setup(robot, torque, pres, feedback, base_dir, opts.compiled, cls.form == "ode", cls.own_code)
-    t_setup = time.perf_counter() - t_setup
+    setup_time = [0.0]
+
+    def setup_for(back_end):
+        t0 = time.perf_counter()
+        found = _setup(robot, torque, pres, feedback, base_dir, opts.compiled, back_end.form == "ode",
+                       back_end.own_code)
+        setup_time[0] += time.perf_counter() - t0
+        return found
+
+    setup = setup_for(cls)
 
     x0, start, q_start = _initial_state(robot, setup, torque, q0, v0, grid[0])
     free = list(setup.free)
@@ -662,30 +693,8 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     desc = meta.get("case", "simulate") if meta else "simulate"
     discarded = 0.0
     if free:
-        def to_idas(reason):               # "auto" hands the whole run to IDAS
-            nonlocal cls, choice, setup, t_setup
-            cls, choice = IDAS, f"IDAS: {reason}"
-            t0 = time.perf_counter()
-            setup = _setup(robot, torque, pres, feedback, base_dir, opts.compiled, False, False)
-            t_setup += time.perf_counter() - t0
-
-        if cls is AutoDOP853 and setup.stiff_at is not None:
-            to_idas(f"DOP853 found the model stiff at t = {setup.stiff_at:.4g} s (an earlier call)")
-        while True:
-            t0 = time.perf_counter()
-            try:
-                res = integrate(setup.system, cls, x0, grid, p, **opts.tolerances(cls), progress=progress,
-                                desc=desc, cache=setup.backends)
-                break
-            except StiffProblem as exc:    # only "auto" stops on stiffness
-                setup.stiff_at = exc.t
-                reason = f"DOP853 found the model stiff at t = {exc.t:.4g} s"
-            except ModelError as exc:      # DOP853's library could not be built
-                if cls is not AutoDOP853:
-                    raise
-                reason = f"DOP853 could not be built: {str(exc)[:200]}"
-            discarded += time.perf_counter() - t0
-            to_idas(reason)
+        res, cls, choice, setup, discarded = _integrate(setup_for, setup, cls, choice, x0, grid, p, opts,
+                                                        progress=progress, desc=desc)
         T, X, stats, success, status, message = res.t, res.x, res.stats, res.success, res.status, res.message
     else:            # every coordinate prescribed: nothing to integrate
         T, X, success, status, message = grid, np.tile(x0[:, None], (1, len(grid))), True, 0, None
@@ -695,7 +704,7 @@ def simulate(robot, t_final: float, *, torque=None, q0=None, v0=None, prescribed
     own = issubclass(cls, DOP853)          # its library also gives the accelerations at the outputs
     Q, V, A, TAU = setup.sample(T, X, p, from_library=own)
     tol = opts.tolerances(cls)
-    stats.update(setup_time=t_setup, output_time=time.perf_counter() - t_out, compiled=setup.compiled or own,
+    stats.update(setup_time=setup_time[0], output_time=time.perf_counter() - t_out, compiled=setup.compiled or own,
                  rtol=tol["rtol"], atol=tol["atol"], discarded_time=discarded)
     if choice is not None:
         stats["integrator_choice"] = choice
