@@ -115,3 +115,36 @@ def test_an_interrupt_before_any_result_keeps_the_earlier_folder(tmp_path, monke
     fresh = tmp_path / "fresh"
     assert main(["run", str(path), "--out", str(fresh), "--quiet"]) == 130
     assert not fresh.exists()
+
+
+DOP853_RUN = r"""
+import time, flexoc
+robot = flexoc.load_robot("configs/paper_single_link.yaml",
+                          overrides={"joints.1.stiffness": 2e5, "joints.1.damping": 500.0})
+flexoc.simulate(robot, 0.01, integrator="dop853")            # compiled before the timed part
+print("running", flush=True)
+t0 = time.perf_counter()
+try:
+    flexoc.simulate(robot, 100.0, torque={1: "sin(3*t)"}, integrator="dop853")   # ~90 s of 25-us steps
+    print("finished", flush=True)
+except KeyboardInterrupt:
+    print(f"interrupted {time.perf_counter() - t0:.2f}", flush=True)
+"""
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_compiled_dop853_loop_at_once():
+    """DOP853's integration loop runs in C through ctypes, where Python cannot handle a
+    signal; it asks a Python callback every 64 steps whether to go on, so Ctrl-C stops a
+    run that would take ~90 s within a fraction of a second, as a KeyboardInterrupt."""
+    proc = subprocess.Popen([sys.executable, "-c", DOP853_RUN], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    for line in proc.stdout:
+        if line.startswith("running"):
+            break
+    time.sleep(1.0)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out = proc.communicate(timeout=120)[0]
+    assert "interrupted" in out and "finished" not in out, out
+    assert time.monotonic() - sent < STOPS_WITHIN

@@ -12,8 +12,11 @@ shortened to it; the step size the controller chose is kept for the next).
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
+import signal
+import threading
 from pathlib import Path
 
 import casadi as ca
@@ -24,13 +27,25 @@ from ..errors import ModelError
 from ..model import codegen
 
 #: bumped whenever the loop's C source changes (part of the cache key)
-LOOP_VERSION = "10"
+LOOP_VERSION = "13"
 
 _LOOP = r"""
 /* ---------------- flexoc: DOP853 loop around flexoc_ode(t, x, p) -> dx/dt ---------------- */
 #include <stdlib.h>
 #include <string.h>
 #include <math.h>
+#ifndef _WIN32
+#include <unistd.h>
+#include <signal.h>
+/* whether SIGINT or SIGTERM arrived (other signals' bytes are read and passed over) */
+static int flexoc_signalled(int fd) {
+  unsigned char b;
+  while (read(fd, &b, 1) > 0) if (b == SIGINT || b == SIGTERM) return 1;
+  return 0;
+}
+#else
+static int flexoc_signalled(int fd) { (void) fd; return 0; }
+#endif
 
 static const double A[12][12] = {%(A)s};
 static const double B[12] = {%(B)s};
@@ -65,6 +80,8 @@ static void flexoc_stage(int nx, int s, double h, const double* x, const double*
 
 /* returns 0: reached the last output time; 1: more than max_steps steps; 2: non-finite
    state or derivative; 3: step size below round-off; 4: memory; 5: the right-hand side failed;
+   7: SIGINT or SIGTERM arrived (every 64 steps stop_fd is read: the signal wake-up file
+   descriptor Python writes a signal's number to when it arrives; -1: none);
    6: stiff (only when stop_if_stiff): 15 accepted steps in a row held at the stability limit
    (h|lambda| > 6.1, Hairer's test) and shorter than stiff_step, where an implicit method's steps pay.
    A step that would pass an output time ends on it (a dense output between the steps was
@@ -75,7 +92,7 @@ static void flexoc_stage(int nx, int s, double h, const double* x, const double*
    stiff steps; t_reached: the last time reached; t_stiff: when the problem first looked stiff, else -1. */
 CASADI_SYMBOL_EXPORT int flexoc_dop853(int nx, const double* x0, const double* p, int ng, const double* grid,
                                        double rtol, double atol, double hmax, long max_steps, int stop_if_stiff,
-                                       double stiff_step,
+                                       double stiff_step, int stop_fd,
                                        double* out, long* counts, double* t_reached, double* t_stiff) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   flexoc_ode_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
@@ -172,6 +189,7 @@ CASADI_SYMBOL_EXPORT int flexoc_dop853(int nx, const double* x0, const double* p
       else if (hh * factor < h) h = hh * factor;   /* a step shortened to an output keeps the chosen size */
       rejected_last = 0;
       if (++steps > max_steps) { status = 1; goto done; }
+      if (stop_fd >= 0 && steps %% 64 == 0 && flexoc_signalled(stop_fd)) { status = 7; goto done; }
     } else {
       h = hh * factor;
       rejected++;
@@ -190,9 +208,36 @@ done:
 
 MESSAGES = {1: "more steps than max_num_steps", 2: "the state or its derivative is not finite",
             3: "the step size fell below round-off", 4: "out of memory", 5: "the right-hand side failed",
-            6: "the problem is stiff (15 steps in a row held at the explicit method's stability limit)"}
+            6: "the problem is stiff (15 steps in a row held at the explicit method's stability limit)",
+            7: "interrupted"}
 
 _LIBS: dict[Path, ctypes.CDLL] = {}
+
+@contextlib.contextmanager
+def signal_fd():
+    """A file descriptor that receives a byte when a signal arrives (Python's signal wake-up
+    fd, non-blocking), for the C loop to stop on: a signal cannot run Python's handler while
+    the loop runs, so without it Ctrl-C would wait for the end of the run. -1 outside the
+    main thread or where there is no such fd; the previous wake-up fd is restored."""
+    if threading.current_thread() is not threading.main_thread() or os.name == "nt":
+        yield -1
+        return
+    r, w = os.pipe()
+    os.set_blocking(r, False)
+    os.set_blocking(w, False)
+    try:
+        previous = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    except (ValueError, OSError):
+        os.close(r)
+        os.close(w)
+        yield -1
+        return
+    try:
+        yield r
+    finally:
+        signal.set_wakeup_fd(previous)
+        os.close(r)
+        os.close(w)
 
 
 def _numbers(values) -> str:
@@ -246,7 +291,8 @@ def dop853_library(ode: ca.Function, *, quiet: bool = False):
         fn = handle.flexoc_dop853
         dbl, lng = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long)
         fn.argtypes = [ctypes.c_int, dbl, dbl, ctypes.c_int, dbl, ctypes.c_double, ctypes.c_double,
-                       ctypes.c_double, ctypes.c_long, ctypes.c_int, ctypes.c_double, dbl, lng, dbl, dbl]
+                       ctypes.c_double, ctypes.c_long, ctypes.c_int, ctypes.c_double, ctypes.c_int, dbl, lng,
+                       dbl, dbl]
         fn.restype = ctypes.c_int
         _LIBS[lib] = handle
     return _LIBS[lib].flexoc_dop853

@@ -271,17 +271,20 @@ class DOP853(Integrator):
         self._fn = dop853_library(ode_function(system))
 
     def _run(self, x0, z0, p):
-        from .dop853_c import MESSAGES, as_pointer
+        from .dop853_c import MESSAGES, as_pointer, signal_fd
 
         nx, K = self.system.nx, len(self.grid)
         x0, p, grid = (np.ascontiguousarray(a, dtype=float) for a in (x0, p, self.grid))
         out = np.zeros((K - 1, nx))
         counts = np.zeros(4, dtype=np.dtype(ctypes.c_long))
         reached, stiff_at = np.zeros(1), np.zeros(1)
-        rc = self._fn(nx, as_pointer(x0), as_pointer(p), K, as_pointer(grid), self.rtol, self.atol,
-                      float(self.max_step or 0.0), self.max_num_steps, int(self.stop_if_stiff), self.stiff_step,
-                      as_pointer(out),
-                      as_pointer(counts, ctypes.c_long), as_pointer(reached), as_pointer(stiff_at))
+        with signal_fd() as stop_fd:
+            rc = self._fn(nx, as_pointer(x0), as_pointer(p), K, as_pointer(grid), self.rtol, self.atol,
+                          float(self.max_step or 0.0), self.max_num_steps, int(self.stop_if_stiff), self.stiff_step,
+                          stop_fd, as_pointer(out), as_pointer(counts, ctypes.c_long), as_pointer(reached),
+                          as_pointer(stiff_at))
+            if rc == 7:       # a signal stopped the loop; its handler (run now) raises, or else this does
+                raise KeyboardInterrupt
         if rc == 6:
             at = float(p[-1] + stiff_at[0])
             raise StiffProblem(f"DOP853: {MESSAGES[6]} at t = {at:.6g} s", at)
